@@ -1,0 +1,22 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>spline_stack</name>
+  <version>0.1.0</version>
+  <description>Scenarios, the spline-stack command line (simulate, launch, record, replay, analyze) and launch files.</description>
+  <maintainer email="maintainers@spline-stack.invalid">spline-stack maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>spline_msgs_py</exec_depend>
+  <exec_depend>spline_controller</exec_depend>
+  <exec_depend>spline_plant</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
