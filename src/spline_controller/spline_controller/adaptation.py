@@ -1,0 +1,261 @@
+"""Adaptive spline approximators ``f_hat(x) = theta_hat^T B(x)`` and their update laws.
+
+Every law the seed uses is a method of :class:`AdaptiveSpline`, written for one error
+convention: the tracking error is ``e = y - y_d`` and the parameter error is
+``theta_tilde = theta_hat - theta_star`` (see ``docs/adaptive_laws.md`` for the derivations).
+
+The estimates are part of the closed-loop state. Their discrete-time update is defined exactly:
+at sample ``k`` the controller evaluates ``f_hat`` (which caches the sparse regressor
+``phi = B(x_k)``), computes ``u_k``, then calls one ``adapt_*`` method, which applies one explicit
+Euler step of the continuous law over ``dt`` and then projects onto the box
+``lower <= theta_hat <= upper`` component-wise. So a run is reproducible bit for bit, and the
+estimates stay in their box for any input sequence (projection is the last operation).
+
+Cost: every update touches only the ``nnz`` nonzero regressor entries, including
+sigma-modification, whose leakage is kept as a lazy common scale factor (see
+:meth:`AdaptiveSpline.adapt_sigma`).
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .bspline import TensorBSplineBasis, UniformBSplineBasis
+
+FloatArray = NDArray[np.float64]
+
+__all__ = ["AdaptiveSpline", "AdaptiveBound", "as_tensor_basis"]
+
+
+def as_tensor_basis(basis: UniformBSplineBasis | TensorBSplineBasis) -> TensorBSplineBasis:
+    """Wrap a 1-D basis as a one-input tensor basis (one code path for every dimension)."""
+    if isinstance(basis, UniformBSplineBasis):
+        return TensorBSplineBasis([basis])
+    if isinstance(basis, TensorBSplineBasis):
+        return basis
+    raise ValueError(f"basis: expected a B-spline basis, got {type(basis).__name__}")
+
+
+def _vector(name: str, v: ArrayLike | float, n: int) -> FloatArray:
+    a = np.asarray(v, dtype=float)
+    if a.ndim == 0:
+        a = np.full(n, float(a))
+    if a.shape != (n,):
+        raise ValueError(f"{name}: expected a scalar or shape ({n},), got {a.shape}")
+    return a.copy()
+
+
+class AdaptiveSpline:
+    """An adaptive B-spline approximator with box projection.
+
+    Parameters
+    ----------
+    basis : UniformBSplineBasis or TensorBSplineBasis
+        The regressor ``B(x)``.
+    theta0 : float or ndarray, shape (size,)
+        Initial estimate (also the sigma-modification anchor ``theta^0`` unless ``anchor``).
+    gamma : float or ndarray, shape (size,)
+        Adaptation gain (diagonal ``Gamma``), ``> 0``.
+    lower, upper : float or ndarray, optional
+        Projection box. Default: unbounded. ``theta0`` must lie inside it.
+    sigma : float, default 0
+        Leakage for :meth:`adapt_sigma`.
+    anchor : float or ndarray, optional
+        ``theta^0`` of sigma-modification; default ``theta0``. Must lie inside the box.
+    """
+
+    def __init__(
+        self,
+        basis: UniformBSplineBasis | TensorBSplineBasis,
+        theta0: ArrayLike | float = 0.0,
+        gamma: ArrayLike | float = 1.0,
+        *,
+        lower: ArrayLike | float = -math.inf,
+        upper: ArrayLike | float = math.inf,
+        sigma: float = 0.0,
+        anchor: ArrayLike | float | None = None,
+    ) -> None:
+        self.basis = as_tensor_basis(basis)
+        n = self.basis.size
+        self.size = n
+        self._theta0 = _vector("theta0", theta0, n)
+        self.gamma = _vector("gamma", gamma, n)
+        self.lower = _vector("lower", lower, n)
+        self.upper = _vector("upper", upper, n)
+        if not np.all(np.isfinite(self._theta0)):
+            raise ValueError("theta0: must be finite")
+        if not np.all(np.isfinite(self.gamma)) or np.any(self.gamma <= 0):
+            raise ValueError("gamma: adaptation gains must be finite and > 0")
+        if np.any(np.isnan(self.lower)) or np.any(np.isnan(self.upper)) or np.any(self.lower > self.upper):
+            raise ValueError("lower, upper: need lower <= upper component-wise")
+        if np.any(self._theta0 < self.lower) or np.any(self._theta0 > self.upper):
+            raise ValueError("theta0: initial estimate lies outside the projection box")
+        if not math.isfinite(sigma) or sigma < 0:
+            raise ValueError(f"sigma: leakage must be finite and >= 0, got {sigma}")
+        self.sigma = float(sigma)
+        self.anchor = self._theta0.copy() if anchor is None else _vector("anchor", anchor, n)
+        if np.any(self.anchor < self.lower) or np.any(self.anchor > self.upper):
+            raise ValueError("anchor: sigma-modification anchor lies outside the projection box")
+        self._b1 = self.basis.bases[0] if self.basis.d == 1 else None
+        # Uniform gain as a scalar (cheaper); 0.0 means "use the vector".
+        self._g0 = float(self.gamma[0]) if np.all(self.gamma == self.gamma[0]) else 0.0
+        self._bounded = bool(np.any(np.isfinite(self.lower)) or np.any(np.isfinite(self.upper)))
+        self.reset()
+
+    # -- state -------------------------------------------------------------------------------
+    # Without leakage w is theta itself. With sigma-modification (lazy leakage)
+    # theta = anchor + scale * w.
+    def reset(self) -> None:
+        """Back to ``theta0``."""
+        self._leaky = self.sigma > 0.0
+        self._w = self._theta0 - self.anchor if self._leaky else self._theta0.copy()
+        self._scale = 1.0
+        self._idx: NDArray[np.intp] | slice | None = None
+        self._phi: FloatArray | None = None
+
+    @property
+    def theta(self) -> FloatArray:
+        """Current estimate, shape (size,) (a copy)."""
+        if not self._leaky:
+            return self._w.copy()
+        return self.anchor + self._scale * self._w
+
+    @theta.setter
+    def theta(self, value: ArrayLike) -> None:
+        v = np.clip(_vector("theta", value, self.size), self.lower, self.upper)
+        self._w = v - self.anchor if self._leaky else v
+        self._scale = 1.0
+
+    # -- evaluation --------------------------------------------------------------------------
+    def __call__(self, x: ArrayLike) -> float:
+        """``f_hat(x) = theta_hat^T B(x)``; caches the regressor for the next ``adapt_*``."""
+        if self._b1 is not None:  # 1-D fast path: a contiguous slice of k coefficients
+            start, v = self._b1.sparse(x if isinstance(x, float) else float(x[0]))
+            idx: NDArray[np.intp] | slice = slice(start, start + self._b1.k)
+            phi = np.array(v)
+        else:
+            idx, phi = self.basis.sparse(x)
+        self._idx, self._phi = idx, phi
+        if not self._leaky:
+            return float(self._w[idx] @ phi)
+        return float(self.anchor[idx] @ phi + self._scale * (self._w[idx] @ phi))
+
+    def regressor(self) -> tuple[NDArray[np.intp] | slice, FloatArray]:
+        """The sparse regressor cached by the last evaluation."""
+        if self._idx is None or self._phi is None:
+            raise RuntimeError("evaluate the approximator before adapting it")
+        return self._idx, self._phi
+
+    def _step(self, idx: NDArray[np.intp] | slice, gain: float, phi: FloatArray) -> None:
+        """theta[idx] += gain * Gamma[idx] * phi, then project those components (no other
+        component moved)."""
+        delta = (gain * self._g0) * phi if self._g0 else gain * self.gamma[idx] * phi
+        if not self._leaky:  # w is theta itself
+            w = self._w[idx] + delta
+            if self._bounded:
+                np.clip(w, self.lower[idx], self.upper[idx], out=w)
+            self._w[idx] = w
+        elif self._bounded:
+            th = self.anchor[idx] + self._scale * self._w[idx] + delta
+            np.clip(th, self.lower[idx], self.upper[idx], out=th)
+            self._w[idx] = (th - self.anchor[idx]) / self._scale
+        else:
+            self._w[idx] += delta / self._scale
+
+    # -- laws --------------------------------------------------------------------------------
+    def adapt_gradient(self, dt: float, signal: float) -> None:
+        """Lyapunov gradient law ``theta_hat_dot = Gamma phi(x) signal`` (2.15)/(2.16).
+
+        With ``e = y - y_d``: ``signal = e`` for an ``f`` approximator and ``signal = e u`` for a
+        ``g`` approximator (the seed's ``theta_tilde_dot = -Gamma e phi`` with
+        ``theta_tilde = theta - theta_hat``).
+        """
+        idx, phi = self.regressor()
+        self._step(idx, dt * signal, phi)
+
+    def adapt_normalized(self, dt: float, target: float, kappa: float) -> None:
+        """Normalised gradient (5.46)-(5.49) on a regression error with a measured signal.
+
+        ``epsilon = theta_hat^T phi - target`` where ``target`` is a measured (or filtered)
+        value of the function being learnt, and
+        ``theta_hat_dot = -Gamma phi epsilon / m^2``, ``m^2 = 1 + kappa phi^T phi``.
+        (The seed's ``epsilon = theta_hat^T phi`` contains no measurement, so it only shrinks
+        the estimate; see the errata.)
+        """
+        idx, phi = self.regressor()
+        theta = self._w[idx] if not self._leaky else self.anchor[idx] + self._scale * self._w[idx]
+        eps = float(theta @ phi) - target
+        m2 = 1.0 + kappa * float(phi @ phi)
+        self._step(idx, -dt * eps / m2, phi)
+
+    def adapt_sigma(self, dt: float, signal: float) -> None:
+        """sigma-modification (5.89)-(5.100):
+        ``theta_hat_dot = Gamma (phi signal - sigma (theta_hat - theta^0))``.
+
+        Exact explicit-Euler step ``theta_{k+1} = theta^0 + (1 - dt gamma sigma)(theta_k -
+        theta^0) + dt Gamma phi signal``, kept O(nnz) by storing ``theta - theta^0`` as a scalar
+        scale times a vector (needs a uniform ``gamma`` for the leakage; a non-uniform one falls
+        back to the dense O(size) update).
+        """
+        idx, phi = self.regressor()
+        if self.sigma == 0.0:
+            self.adapt_gradient(dt, signal)
+            return
+        if self._g0:
+            decay = 1.0 - dt * self._g0 * self.sigma
+            if decay <= 0.0:
+                raise ValueError("dt * gamma * sigma >= 1: the leakage step is unstable; lower dt")
+            self._scale *= decay
+            if self._scale < 1e-150:
+                self._w *= self._scale
+                self._scale = 1.0
+            # Leaked entries move towards the anchor, which lies in the box: they stay inside.
+            self._step(idx, dt * signal, phi)
+        else:
+            theta = self.theta
+            theta += -dt * self.gamma * self.sigma * (theta - self.anchor)
+            theta[idx] += (dt * signal) * self.gamma[idx] * phi
+            self._w = np.clip(theta, self.lower, self.upper) - self.anchor
+            self._scale = 1.0  # (leaky representation: w = theta - anchor)
+
+
+class AdaptiveBound:
+    """Adaptive bound with tanh smoothing (5.101)-(5.103).
+
+    ``eta_hat_dot = gamma (s tanh(s / epsilon) - sigma (eta_hat - eta^0))``, projected onto
+    ``[0, upper]``; the robustifying term is ``eta_hat tanh(s / epsilon)``.
+    """
+
+    def __init__(
+        self, gamma: float, epsilon: float, *, sigma: float = 0.0, eta0: float = 0.0,
+        upper: float = math.inf,
+    ) -> None:
+        for name, v in (("gamma", gamma), ("epsilon", epsilon)):
+            if not math.isfinite(v) or v <= 0:
+                raise ValueError(f"{name}: must be finite and > 0, got {v}")
+        if not math.isfinite(sigma) or sigma < 0:
+            raise ValueError(f"sigma: must be finite and >= 0, got {sigma}")
+        if not (0.0 <= eta0 <= upper):
+            raise ValueError(f"eta0: must lie in [0, upper={upper}], got {eta0}")
+        self.gamma, self.epsilon, self.sigma = float(gamma), float(epsilon), float(sigma)
+        self.eta0, self.upper = float(eta0), float(upper)
+        self.value = self.eta0
+
+    def reset(self) -> None:
+        self.value = self.eta0
+
+    def term(self, s: float) -> float:
+        """Robustifying term ``eta_hat tanh(s / epsilon)``."""
+        return self.value * math.tanh(s / self.epsilon)
+
+    def adapt(self, dt: float, s: float) -> None:
+        v = self.value + dt * self.gamma * (s * math.tanh(s / self.epsilon) - self.sigma * (self.value - self.eta0))
+        self.value = min(max(v, 0.0), self.upper)
+
+
+def make_fixed(fun: Callable[[float], float]) -> Callable[[ArrayLike], float]:
+    """Wrap a known function as a non-adaptive approximator (for the intro examples)."""
+    return lambda x: float(fun(float(np.asarray(x).reshape(-1)[0])))

@@ -1,0 +1,241 @@
+"""rosbag2 ``metadata.yaml`` (versions 5, 8 and 9) and the run-metadata records in MCAP files.
+
+What goes where
+---------------
+``metadata.yaml``
+    rosbag2's ``rosbag2_bagfile_information``: topics with counts and QoS, files with their
+    start/duration/count, bag start/duration/count; from version 6 on ``custom_data``
+    (string to string) and from version 8 on ``ros_distro``.
+MCAP metadata record ``spline_stack.run`` (in every split file)
+    The run metadata passed to :class:`~spline_msgs_py.bag.BagWriter`, each value JSON-encoded,
+    so it survives a crash and round-trips exactly (lists, numbers, nested mappings).
+MCAP metadata record ``spline_stack.bag`` (in every split file)
+    The writer's settings needed to rebuild ``metadata.yaml``: ``rosbag2_version``,
+    ``ros_distro``, ``file_index``, ``writer``.
+MCAP metadata record ``rosbag2`` with ``ROS_DISTRO``
+    As rosbag2's MCAP plugin writes it when it opens a file.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import BagFormatError
+from .layout import METADATA_FILE, atomic_write_text
+from .qos import QosProfile, dump_qos, parse_qos
+
+__all__ = [
+    "BAG_RECORD",
+    "ROSBAG2_RECORD",
+    "RUN_RECORD",
+    "SUPPORTED_VERSIONS",
+    "FileEntry",
+    "TopicEntry",
+    "build_metadata",
+    "custom_data_from_run",
+    "decode_run_metadata",
+    "default_ros_distro",
+    "dump_metadata",
+    "encode_run_metadata",
+    "load_metadata",
+    "topics_from_metadata",
+    "write_metadata",
+]
+
+#: rosbag2 metadata versions this package writes: 5 (Humble), 8 (Iron), 9 (Jazzy and later).
+SUPPORTED_VERSIONS = (5, 8, 9)
+RUN_RECORD = "spline_stack.run"
+BAG_RECORD = "spline_stack.bag"
+ROSBAG2_RECORD = "rosbag2"
+_TOP_KEY = "rosbag2_bagfile_information"
+
+
+def default_ros_distro(version: int) -> str:
+    """ROS distribution whose rosbag2 writes metadata ``version`` (recorded in the bag)."""
+    return {5: "humble", 8: "iron"}.get(version, "jazzy")
+
+
+@dataclass(frozen=True)
+class TopicEntry:
+    """A topic of the bag as ``metadata.yaml`` lists it.
+
+    Parameters
+    ----------
+    name : str
+        Topic name, e.g. ``"/clock"``.
+    type_name : str
+        ROS 2 type, ``pkg/msg/Type``.
+    qos : tuple of QosProfile
+        Offered QoS profiles.
+    type_hash : str
+        ``RIHS01_...`` type description hash or ``""`` when unknown.
+    message_count : int
+        Messages on the topic in the whole bag.
+    """
+
+    name: str
+    type_name: str
+    qos: tuple[QosProfile, ...]
+    type_hash: str
+    message_count: int
+
+
+@dataclass(frozen=True)
+class FileEntry:
+    """One split file: relative path, message count and log-time range [ns].
+
+    ``start_ns`` and ``end_ns`` are meaningful only when ``message_count > 0``.
+    """
+
+    path: str
+    message_count: int
+    start_ns: int
+    end_ns: int
+
+
+def build_metadata(
+    *,
+    version: int,
+    topics: Sequence[TopicEntry],
+    files: Sequence[FileEntry],
+    custom_data: Mapping[str, str] | None,
+    ros_distro: str,
+) -> dict[str, Any]:
+    """The ``metadata.yaml`` document (a dict with the single key ``rosbag2_bagfile_information``).
+
+    Bag ``starting_time`` is the earliest message log time, ``duration`` the latest minus the
+    earliest (rosbag2's convention), both 0 for a bag without messages.
+    """
+    if version not in SUPPORTED_VERSIONS:
+        raise ValueError(f"version: {version} not in {SUPPORTED_VERSIONS}")
+    filled = [f for f in files if f.message_count > 0]
+    start = min((f.start_ns for f in filled), default=0)
+    end = max((f.end_ns for f in filled), default=0)
+    topic_items = []
+    for topic in topics:
+        meta: dict[str, Any] = {
+            "name": topic.name,
+            "type": topic.type_name,
+            "serialization_format": "cdr",
+            "offered_qos_profiles": dump_qos(topic.qos, version),
+        }
+        if version >= 7:
+            meta["type_description_hash"] = topic.type_hash
+        topic_items.append({"topic_metadata": meta, "message_count": topic.message_count})
+    info: dict[str, Any] = {
+        "version": version,
+        "storage_identifier": "mcap",
+        "duration": {"nanoseconds": end - start},
+        "starting_time": {"nanoseconds_since_epoch": start},
+        "message_count": sum(f.message_count for f in files),
+        "topics_with_message_count": topic_items,
+        "compression_format": "",
+        "compression_mode": "",
+        "relative_file_paths": [f.path for f in files],
+        "files": [
+            {
+                "path": f.path,
+                "starting_time": {"nanoseconds_since_epoch": f.start_ns if f.message_count else 0},
+                "duration": {"nanoseconds": (f.end_ns - f.start_ns) if f.message_count else 0},
+                "message_count": f.message_count,
+            }
+            for f in files
+        ],
+    }
+    if version >= 6:
+        info["custom_data"] = dict(custom_data) if custom_data else None
+    if version >= 8:
+        info["ros_distro"] = ros_distro
+    return {_TOP_KEY: info}
+
+
+def dump_metadata(document: Mapping[str, Any]) -> str:
+    """YAML text of a ``metadata.yaml`` document, keys in rosbag2's order."""
+    return yaml.safe_dump(dict(document), sort_keys=False, default_flow_style=False, width=10**6)
+
+
+def write_metadata(directory: Path, document: Mapping[str, Any]) -> None:
+    """Atomically replace ``directory/metadata.yaml`` by ``document``."""
+    atomic_write_text(directory / METADATA_FILE, dump_metadata(document))
+
+
+def load_metadata(directory: Path) -> dict[str, Any] | None:
+    """The whole ``metadata.yaml`` document, or ``None`` when the file does not exist.
+
+    Raises
+    ------
+    BagFormatError
+        The file exists but is not a rosbag2 metadata document.
+    """
+    path = directory / METADATA_FILE
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        return None
+    try:
+        document = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise BagFormatError(f"{path}: not valid YAML: {exc}") from None
+    if not isinstance(document, dict) or not isinstance(document.get(_TOP_KEY), dict):
+        raise BagFormatError(f"{path}: no {_TOP_KEY!r} mapping")
+    return document
+
+
+def info_of(document: Mapping[str, Any]) -> dict[str, Any]:
+    """The ``rosbag2_bagfile_information`` mapping of a metadata document."""
+    return document[_TOP_KEY]
+
+
+def topics_from_metadata(document: Mapping[str, Any]) -> list[TopicEntry]:
+    """Topic entries listed by a metadata document (QoS parsed from either form)."""
+    entries = []
+    for item in info_of(document).get("topics_with_message_count") or []:
+        meta = item["topic_metadata"]
+        entries.append(
+            TopicEntry(
+                name=meta["name"],
+                type_name=meta["type"],
+                qos=parse_qos(meta.get("offered_qos_profiles") or ""),
+                type_hash=meta.get("type_description_hash", "") or "",
+                message_count=int(item.get("message_count", 0)),
+            )
+        )
+    return entries
+
+
+def encode_run_metadata(metadata: Mapping[str, Any] | None) -> dict[str, str]:
+    """MCAP ``spline_stack.run`` record: every value JSON-encoded (exact round trip).
+
+    Raises
+    ------
+    ValueError
+        A key is not a string or a value is not JSON-serialisable (message names ``metadata``).
+    """
+    encoded: dict[str, str] = {}
+    for key, value in (metadata or {}).items():
+        if not isinstance(key, str) or not key:
+            raise ValueError(f"metadata: keys must be non-empty strings, got {key!r}")
+        try:
+            encoded[key] = json.dumps(value, sort_keys=True, allow_nan=False)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"metadata[{key!r}]: not JSON-serialisable ({exc})") from None
+    return encoded
+
+
+def decode_run_metadata(record: Mapping[str, str]) -> dict[str, Any]:
+    """Inverse of :func:`encode_run_metadata`."""
+    return {key: json.loads(value) for key, value in record.items()}
+
+
+def custom_data_from_run(metadata: Mapping[str, Any] | None) -> dict[str, str]:
+    """``metadata.yaml`` ``custom_data`` (string to string): strings as-is, others as JSON."""
+    return {
+        key: value if isinstance(value, str) else json.dumps(value, sort_keys=True)
+        for key, value in (metadata or {}).items()
+    }

@@ -1,0 +1,35 @@
+"""Plant models. ``make_model(name, **params)`` builds one by its scenario-facing name.
+
+Each model module registers its factories in :data:`MODELS` below (append, do not rewrite).
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from ..engine import ControlAffinePlant
+from .scalar import ScalarAffineParams, ScalarAffinePlant
+
+
+def _scalar(**params: Any) -> ControlAffinePlant:
+    return ScalarAffinePlant(ScalarAffineParams(**params))
+
+
+MODELS: dict[str, Callable[..., ControlAffinePlant]] = {
+    "scalar_affine": _scalar,
+}
+
+
+def make_model(name: str, **params: Any) -> ControlAffinePlant:
+    """Build the model called ``name`` with keyword parameters (``ValueError`` naming it)."""
+    try:
+        factory = MODELS[name]
+    except KeyError:
+        raise ValueError(f"model: unknown model {name!r}; known: {sorted(MODELS)}") from None
+    try:
+        return factory(**params)
+    except TypeError as exc:  # unknown keyword
+        raise ValueError(f"model.params: {exc}") from None
+
+
+__all__ = ["MODELS", "make_model", "ScalarAffinePlant", "ScalarAffineParams"]
