@@ -149,15 +149,10 @@ class UniformBSplineBasis:
         h = (self.b - self.a) / self.n
         return self.a + h * np.arange(1 - self.k, self.n + self.k, dtype=float)
 
-    def greville(self) -> FloatArray:
-        """Greville abscissae (knot averages), clipped to ``[a, b]``: good interpolation nodes."""
-        t = self.knots
-        d = self.degree
-        if d == 0:
-            g = 0.5 * (t[:-1] + t[1:])
-        else:
-            g = np.array([t[i + 1 : i + d + 1].mean() for i in range(self.size)])
-        return np.clip(g, self.a, self.b)
+    def interpolation_nodes(self) -> FloatArray:
+        """``size`` equally spaced points on ``[a, b]``: distinct, and each lies inside the
+        support of its function (Schoenberg-Whitney), so (2.6) is uniquely solvable."""
+        return np.linspace(self.a, self.b, self.size)
 
     def locate(self, x: float) -> tuple[int, float]:
         """Interval index ``i`` in ``0 .. n-1`` and local coordinate ``u`` in ``[0, 1]`` of the

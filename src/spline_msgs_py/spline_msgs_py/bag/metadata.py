@@ -43,7 +43,9 @@ __all__ = [
     "default_ros_distro",
     "dump_metadata",
     "encode_run_metadata",
+    "info_of",
     "load_metadata",
+    "parse_yaml",
     "topics_from_metadata",
     "write_metadata",
 ]
@@ -155,9 +157,20 @@ def build_metadata(
     return {_TOP_KEY: info}
 
 
+_Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml: ~10x faster
+_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
 def dump_metadata(document: Mapping[str, Any]) -> str:
     """YAML text of a ``metadata.yaml`` document, keys in rosbag2's order."""
-    return yaml.safe_dump(dict(document), sort_keys=False, default_flow_style=False, width=10**6)
+    return yaml.dump(
+        dict(document), Dumper=_Dumper, sort_keys=False, default_flow_style=False, width=10**6
+    )
+
+
+def parse_yaml(text: str) -> Any:
+    """Safe-load YAML text (libyaml when available)."""
+    return yaml.load(text, Loader=_Loader)  # noqa: S506 - a safe loader
 
 
 def write_metadata(directory: Path, document: Mapping[str, Any]) -> None:
@@ -179,7 +192,7 @@ def load_metadata(directory: Path) -> dict[str, Any] | None:
     except FileNotFoundError:
         return None
     try:
-        document = yaml.safe_load(text)
+        document = parse_yaml(text)
     except yaml.YAMLError as exc:
         raise BagFormatError(f"{path}: not valid YAML: {exc}") from None
     if not isinstance(document, dict) or not isinstance(document.get(_TOP_KEY), dict):

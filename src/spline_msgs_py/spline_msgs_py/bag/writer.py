@@ -22,11 +22,12 @@ from __future__ import annotations
 import atexit
 import operator
 import os
+import queue
 import re
 import threading
 import time
 import weakref
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -109,9 +110,11 @@ class BagWriter:
         fsynced. Default False.
     ros_distro : str, optional
         Recorded as ``ros_distro`` / ``ROS_DISTRO``; default matches ``rosbag2_version``.
-    background_flush : bool, optional
-        Run a daemon thread that flushes when the producer stops writing, so the bound holds
-        for idle periods too. Default True.
+    background : bool, optional
+        Run two daemon threads: one flushes when the producer stops writing (so the bound
+        holds for idle periods too), one does the ``fsync``/close/``metadata.yaml`` rewrite
+        of a split off the caller's thread. Default True; False does all of it inline in
+        :meth:`write` (the bound then holds only while messages keep coming).
 
     Examples
     --------
@@ -131,7 +134,7 @@ class BagWriter:
         compression: str = "zstd",
         fsync: bool = False,
         ros_distro: str | None = None,
-        background_flush: bool = True,
+        background: bool = True,
     ) -> None:
         if split_seconds is not None and not (float(split_seconds) > 0.0):
             raise ValueError(f"split_seconds: must be > 0 or None, got {split_seconds!r}")
@@ -192,11 +195,18 @@ class BagWriter:
 
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        if background_flush:
+        self._jobs: queue.SimpleQueue[Callable[[], None] | None] | None = None
+        self._finalizer: threading.Thread | None = None
+        if background:
             self._thread = threading.Thread(
                 target=self._flush_loop, name=f"BagWriter-flush:{self._stem}", daemon=True
             )
             self._thread.start()
+            self._jobs = queue.SimpleQueue()
+            self._finalizer = threading.Thread(
+                target=self._finalize_loop, name=f"BagWriter-split:{self._stem}", daemon=True
+            )
+            self._finalizer.start()
         _LIVE.add(self)
 
     # ------------------------------------------------------------------ public API
@@ -374,8 +384,14 @@ class BagWriter:
             self._thread.join()
         try:
             with self._lock:
-                self._close_file()
-                self._write_metadata()
+                stream = self._close_file()
+                document = self._metadata_document()
+            if self._jobs is not None and self._finalizer is not None:
+                self._jobs.put(None)
+                self._finalizer.join()
+            self._finalize_file(stream, document)
+            if self._error is not None:
+                raise BagStateError(f"finalising a split file failed: {self._error!r}")
         finally:
             self._dir_lock.release()
             _LIVE.discard(self)
@@ -398,7 +414,7 @@ class BagWriter:
     # ------------------------------------------------------------------ internals
     def _check_open(self) -> None:
         if self._error is not None:
-            raise BagStateError(f"background flush failed: {self._error!r}") from self._error
+            raise BagStateError(f"background I/O failed: {self._error!r}") from self._error
         if self._closed:
             raise BagStateError("the writer is finished")
 
@@ -451,12 +467,12 @@ class BagWriter:
         self._pending = 0
         self._last_flush = _monotonic() if now is None else now
 
-    def _close_file(self) -> None:
+    def _close_file(self) -> IO[bytes]:
+        """Finish the MCAP file and hand it to the OS; return the still open stream."""
         assert self._mcap is not None and self._stream is not None
         self._mcap.finish()
-        self._stream.flush()
-        os.fsync(self._stream.fileno())
-        self._stream.close()
+        self._stream.flush()  # complete file in the OS: valid after a process crash
+        stream = self._stream
         name = data_file_name(self._stem, self._index)
         self._completed.append(
             FileEntry(name, self._file_messages, self._file_start, self._file_end)
@@ -467,25 +483,51 @@ class BagWriter:
         self._mcap = None
         self._stream = None
         self._pending = 0
+        return stream
+
+    def _finalize_file(self, stream: IO[bytes], document: dict[str, Any]) -> None:
+        """Make a finished file durable, close it, then list it in ``metadata.yaml``."""
+        try:
+            os.fsync(stream.fileno())
+        finally:
+            stream.close()
+        write_metadata(self._directory, document)
 
     def _rotate(self) -> None:
-        self._close_file()
-        self._write_metadata()
+        stream = self._close_file()
+        document = self._metadata_document()
         self._open_file()
+        if self._jobs is None:
+            self._finalize_file(stream, document)
+        else:
+            self._jobs.put(lambda: self._finalize_file(stream, document))
 
-    def _write_metadata(self) -> None:
+    def _metadata_document(self) -> dict[str, Any]:
         topics = [
             TopicEntry(t.name, t.type_name, t.qos, t.type_hash, t.completed_count)
             for t in self._topics.values()
         ]
-        document = build_metadata(
+        return build_metadata(
             version=self._version,
             topics=topics,
             files=self._completed,
             custom_data=self._custom_data,
             ros_distro=self._ros_distro,
         )
-        write_metadata(self._directory, document)
+
+    def _write_metadata(self) -> None:
+        write_metadata(self._directory, self._metadata_document())
+
+    def _finalize_loop(self) -> None:
+        assert self._jobs is not None
+        while True:
+            job = self._jobs.get()
+            if job is None:
+                return
+            try:
+                job()
+            except BaseException as exc:  # surfaced on the next write() / finish()
+                self._error = exc
 
     def _flush_loop(self) -> None:
         period = self._flush_s / 4.0

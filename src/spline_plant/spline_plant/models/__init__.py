@@ -33,3 +33,13 @@ def make_model(name: str, **params: Any) -> ControlAffinePlant:
 
 
 __all__ = ["MODELS", "make_model", "ScalarAffinePlant", "ScalarAffineParams"]
+
+# --- aircraft with synthetic jets (Sec 6.3.1, Ch 4) ---
+from .aircraft import AIRCRAFT_A, AIRCRAFT_B, AircraftLinear, AircraftLinearParams, make_aircraft_linear  # noqa: E402
+from .synthetic_jet import JetFlag, SyntheticJet, SyntheticJetParams  # noqa: E402
+
+MODELS["aircraft_linear"] = make_aircraft_linear
+__all__ += [
+    "AIRCRAFT_A", "AIRCRAFT_B", "AircraftLinear", "AircraftLinearParams", "make_aircraft_linear",
+    "JetFlag", "SyntheticJet", "SyntheticJetParams",
+]

@@ -61,6 +61,7 @@ __all__ = [
     "SEED_XM0",
     "AircraftLinearParams",
     "AircraftLinear",
+    "make_aircraft_linear",
 ]
 
 
@@ -250,5 +251,3 @@ def make_aircraft_linear(**params: Any) -> AircraftLinear:
         params["jet_channels"] = tuple(params["jet_channels"])
     return AircraftLinear(AircraftLinearParams(**params))
 
-
-__all__ += ["make_aircraft_linear"]

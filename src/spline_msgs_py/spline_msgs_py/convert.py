@@ -1,0 +1,299 @@
+"""Signal convention: arrays <-> ``std_msgs/Float64MultiArray`` (decided by the lead).
+
+Every signal topic carries one ``Float64MultiArray`` per sample:
+
+* ``data[0]`` is the exact sample time ``t`` [s] computed by the sender as
+  ``step_index * dt`` (never a wall-clock receive time); ``data[1:]`` are the values;
+* ``layout.dim`` holds exactly one ``MultiArrayDimension`` with
+  ``size == stride == len(data)`` and ``label`` = comma-separated ``name[unit]``
+  for every element including the leading ``t[s]``, e.g.
+  ``t[s],x.theta[rad],x.theta_dot[rad/s],y.theta[rad]``; ``layout.data_offset == 0``.
+
+So names and units are recoverable from a recording alone
+(:meth:`SignalLayout.parse`).
+
+:func:`decode` runs on every received sample (1 kHz): the expected label and
+length are precomputed in the :class:`SignalLayout`, so it costs one string
+comparison, one array conversion and one finiteness check.  Rejections raise a
+:class:`MessageRejected` subclass whose ``reason`` is one of
+:data:`REJECT_REASONS`, so a node can count them per reason.
+
+Works with both backends' message classes (``rclpy`` stores ``float64[]`` as
+``array.array('d')``, the Cyclone adapter as ``list``).
+"""
+
+from __future__ import annotations
+
+import array
+import re
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+__all__ = [
+    "SplineMsgsError", "MessageRejected", "WrongLength", "LabelMismatch", "NonFinite",
+    "MalformedLayout", "REJECT_REASONS", "SignalLayout", "TIME_ELEMENT", "encode", "decode",
+]
+
+
+class SplineMsgsError(Exception):
+    """Root of every exception raised by ``spline_msgs_py``."""
+
+
+class MessageRejected(SplineMsgsError):
+    """A received message does not satisfy the signal convention.
+
+    Attributes
+    ----------
+    reason : str
+        Machine-readable cause, one of :data:`REJECT_REASONS`.
+    detail : str
+        Human-readable explanation.
+    """
+
+    reason: str = "rejected"
+
+    def __init__(self, detail: str) -> None:
+        self.detail = detail
+        super().__init__(f"message rejected ({self.reason}): {detail}")
+
+
+class WrongLength(MessageRejected):
+    """``len(data)`` (or ``size``/``stride``) differs from the layout's ``1 + n_values``."""
+
+    reason = "wrong_length"
+
+
+class LabelMismatch(MessageRejected):
+    """``layout.dim[0].label`` is not the expected label (other names, units or order)."""
+
+    reason = "label_mismatch"
+
+
+class NonFinite(MessageRejected):
+    """``t`` or a value is NaN or infinite (NaN means "no data": hold, count, log)."""
+
+    reason = "non_finite"
+
+
+class MalformedLayout(MessageRejected):
+    """``layout`` does not have exactly one dimension, or a non-zero ``data_offset``."""
+
+    reason = "malformed_layout"
+
+
+#: Every ``MessageRejected.reason``, in the order decode checks them.
+REJECT_REASONS: tuple[str, ...] = (MalformedLayout.reason, LabelMismatch.reason, WrongLength.reason,
+                                   NonFinite.reason)
+
+#: The first element of every label.
+TIME_ELEMENT = "t[s]"
+
+_NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_.]*\Z")
+_UNIT_RE = re.compile(r"[^\[\],\s]*\Z")
+_ELEMENT_RE = re.compile(r"([^\[\],]*)\[([^\[\],]*)\]\Z")
+
+
+@dataclass(frozen=True)
+class SignalLayout:
+    """Names and units of the values of one signal topic (the leading ``t[s]`` is implicit).
+
+    Parameters
+    ----------
+    names : sequence of str, length n
+        Value names, e.g. ``("x.theta", "x.theta_dot")``; each matches
+        ``[A-Za-z_][A-Za-z0-9_.]*``, unique, and not ``"t"`` (reserved for time).
+    units : sequence of str, length n
+        Units, e.g. ``("rad", "rad/s")``; no brackets, commas or whitespace; ``""``
+        for dimensionless (rendered ``name[]``).
+
+    Raises
+    ------
+    ValueError
+        If ``names`` and ``units`` differ in length or an entry is invalid (the
+        message names the argument and the entry).
+
+    Examples
+    --------
+    >>> SignalLayout(("x.theta", "x.theta_dot"), ("rad", "rad/s")).label
+    't[s],x.theta[rad],x.theta_dot[rad/s]'
+    """
+
+    names: tuple[str, ...]
+    units: tuple[str, ...]
+    _label: str = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        names = tuple(self.names)
+        units = tuple(self.units)
+        object.__setattr__(self, "names", names)
+        object.__setattr__(self, "units", units)
+        if len(names) != len(units):
+            raise ValueError(f"names ({len(names)}) and units ({len(units)}) must have the same length")
+        for name in names:
+            if not isinstance(name, str) or not _NAME_RE.match(name):
+                raise ValueError(f"names: {name!r} does not match [A-Za-z_][A-Za-z0-9_.]*")
+            if name == "t":
+                raise ValueError("names: 't' is reserved for the sample time data[0]")
+        if len(set(names)) != len(names):
+            dup = sorted({n for n in names if names.count(n) > 1})
+            raise ValueError(f"names: duplicates {dup}")
+        for unit in units:
+            if not isinstance(unit, str) or not _UNIT_RE.match(unit):
+                raise ValueError(f"units: {unit!r} may not contain '[', ']', ',' or whitespace")
+        label = ",".join([TIME_ELEMENT] + [f"{n}[{u}]" for n, u in zip(names, units)])
+        object.__setattr__(self, "_label", label)
+
+    @classmethod
+    def from_pairs(cls, pairs: Sequence[tuple[str, str]]) -> "SignalLayout":
+        """Build from ``[(name, unit), ...]``."""
+        return cls(tuple(p[0] for p in pairs), tuple(p[1] for p in pairs))
+
+    @property
+    def label(self) -> str:
+        """``t[s],name0[unit0],...``: the ``MultiArrayDimension.label`` of every message."""
+        return self._label
+
+    @property
+    def size(self) -> int:
+        """``len(data)`` of every message: ``1 + len(names)``."""
+        return 1 + len(self.names)
+
+    def __len__(self) -> int:
+        """Number of values (excluding ``t``)."""
+        return len(self.names)
+
+    def index(self, name: str) -> int:
+        """Index of ``name`` in the ``values`` array returned by :func:`decode`.
+
+        Raises
+        ------
+        KeyError
+            If ``name`` is not in the layout.
+        """
+        try:
+            return self.names.index(name)
+        except ValueError:
+            raise KeyError(f"name {name!r} not in layout {self.label!r}") from None
+
+    @classmethod
+    def parse(cls, label: str) -> "SignalLayout":
+        """Recover the layout from a message label (e.g. read from a bag).
+
+        Parameters
+        ----------
+        label : str
+            ``"t[s],x.theta[rad],..."``.
+
+        Raises
+        ------
+        MalformedLayout
+            If the label does not start with ``t[s]`` or an element is not ``name[unit]``
+            with a valid name and unit.
+        """
+        if not isinstance(label, str):
+            raise MalformedLayout(f"label must be a str, got {type(label).__name__}")
+        elements = label.split(",")
+        if elements[0] != TIME_ELEMENT:
+            raise MalformedLayout(f"label {label!r} must start with {TIME_ELEMENT!r}")
+        names, units = [], []
+        for element in elements[1:]:
+            match = _ELEMENT_RE.match(element)
+            if match is None:
+                raise MalformedLayout(f"label element {element!r} is not 'name[unit]'")
+            names.append(match.group(1))
+            units.append(match.group(2))
+        try:
+            return cls(tuple(names), tuple(units))
+        except ValueError as exc:
+            raise MalformedLayout(f"label {label!r}: {exc}") from None
+
+
+def _message_classes():
+    from spline_msgs_py import msg  # deferred: selects the backend on first use
+
+    return msg.Float64MultiArray, msg.MultiArrayLayout, msg.MultiArrayDimension, msg.BACKEND
+
+
+def encode(layout: SignalLayout, t: float, values: Sequence[float] | np.ndarray) -> Any:
+    """Build the backend's ``Float64MultiArray`` for one sample.
+
+    Parameters
+    ----------
+    layout : SignalLayout
+        Names and units of ``values``.
+    t : float
+        Exact sample time [s] = ``step_index * dt`` (not a wall-clock time).
+    values : array_like, shape (len(layout),)
+        Values in the layout's units.  Non-finite values are sent as they are
+        (NaN = "no data"); the receiver's :func:`decode` rejects them.
+
+    Returns
+    -------
+    Float64MultiArray
+        ``data = [t, *values]``, one dimension labelled ``layout.label``.
+
+    Raises
+    ------
+    ValueError
+        If ``values`` does not have shape ``(len(layout),)``.
+    """
+    arr = np.asarray(values, dtype=float)
+    if arr.shape != (len(layout.names),):
+        raise ValueError(f"values: expected shape ({len(layout.names)},) for layout {layout.label!r}, "
+                         f"got {arr.shape}")
+    cls, layout_cls, dim_cls, backend = _message_classes()
+    n = layout.size
+    data = [float(t)] + arr.tolist()
+    dim = dim_cls(label=layout._label, size=n, stride=n)
+    return cls(layout=layout_cls(dim=[dim], data_offset=0),
+               data=data if backend == "cyclone" else array.array("d", data))
+
+
+def decode(message: Any, layout: SignalLayout) -> tuple[float, np.ndarray]:
+    """Check a received ``Float64MultiArray`` against ``layout`` and unpack it.
+
+    Parameters
+    ----------
+    message : Float64MultiArray
+        Either backend's class (``data`` a list or an ``array.array('d')``).
+    layout : SignalLayout
+        Expected layout.
+
+    Returns
+    -------
+    t : float
+        Sample time [s] (``data[0]``).
+    values : ndarray, shape (len(layout),)
+        A fresh float64 array (does not alias the message).
+
+    Raises
+    ------
+    MalformedLayout
+        ``layout.dim`` does not have exactly one entry, or ``data_offset != 0``.
+    LabelMismatch
+        The label differs from ``layout.label``.
+    WrongLength
+        ``len(data)``, ``size`` or ``stride`` differs from ``layout.size``.
+    NonFinite
+        ``t`` or a value is NaN or infinite.
+    """
+    msg_layout = message.layout
+    dims = msg_layout.dim
+    if len(dims) != 1 or msg_layout.data_offset != 0:
+        raise MalformedLayout(f"expected exactly one dimension and data_offset 0, got {len(dims)} "
+                              f"dimension(s) and data_offset {msg_layout.data_offset}")
+    dim = dims[0]
+    if dim.label != layout._label:
+        raise LabelMismatch(f"expected label {layout._label!r}, got {dim.label!r}")
+    data = message.data
+    n = layout.size
+    if len(data) != n or dim.size != n or dim.stride != n:
+        raise WrongLength(f"expected {n} elements (size=stride={n}), got len(data)={len(data)}, "
+                          f"size={dim.size}, stride={dim.stride}")
+    arr = np.array(data, dtype=np.float64)
+    if not np.isfinite(arr).all():
+        bad = [([TIME_ELEMENT] + list(layout.names))[i] for i in np.flatnonzero(~np.isfinite(arr))]
+        raise NonFinite(f"non-finite element(s) {bad}")
+    return float(arr[0]), arr[1:]

@@ -1,0 +1,88 @@
+"""PNG plots in the layout of the seed's figures (matplotlib, Agg backend)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["plot_tracking", "plot_inputs", "plot_states", "plot_fit"]
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _label(name: str, unit: str) -> str:
+    return f"{name} [{unit}]" if unit and unit != "1" else name
+
+
+def plot_tracking(path: Path, t, y, yd, names, units, title: str) -> None:
+    """Top: y_d solid and y dashed per output; bottom: e = y - y_d (Figs 1.1, 1.2, 2.4, 5.x)."""
+    plt = _plt()
+    p = y.shape[1]
+    fig, axes = plt.subplots(2, p, figsize=(7 * p, 6), squeeze=False, sharex=True)
+    for i in range(p):
+        ax = axes[0, i]
+        ax.plot(t, yd[:, i], "-", label=f"desired {names[i]}_d")
+        ax.plot(t, y[:, i], "--", label=f"output {names[i]}")
+        ax.set_ylabel(_label(names[i], units[i]))
+        ax.legend(loc="upper right")
+        ax.grid(True, alpha=0.3)
+        axes[1, i].plot(t, y[:, i] - yd[:, i])
+        axes[1, i].set_ylabel(f"e = {names[i]} - {names[i]}_d")
+        axes[1, i].set_xlabel("t [s]")
+        axes[1, i].grid(True, alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _stack(path: Path, t, v, names, units, title: str) -> None:
+    plt = _plt()
+    m = v.shape[1]
+    fig, axes = plt.subplots(m, 1, figsize=(8, 2.2 * m + 0.8), squeeze=False, sharex=True)
+    for i in range(m):
+        axes[i, 0].plot(t, v[:, i])
+        axes[i, 0].set_ylabel(_label(names[i], units[i]))
+        axes[i, 0].grid(True, alpha=0.3)
+    axes[-1, 0].set_xlabel("t [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_inputs(path: Path, t, u, names, units, title: str) -> None:
+    """Control signals (Fig 5.3 style)."""
+    _stack(path, t, u, names, units, title)
+
+
+def plot_states(path: Path, t, x, names, units, title: str) -> None:
+    """Every state (Figs 5.4, 5.5 style)."""
+    _stack(path, t, x, names, units, title)
+
+
+def plot_fit(path: Path, x, f, fhat, basis_values, title: str) -> None:
+    """Fig 2.2: f solid, f_hat dashed on top; the basis functions below."""
+    plt = _plt()
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    a1.plot(x, f, "-", label="f(x)")
+    a1.plot(x, fhat, "--", label="f_hat(x; theta)")
+    a1.legend()
+    a1.grid(True, alpha=0.3)
+    for j in range(basis_values.shape[1]):
+        a2.plot(x, basis_values[:, j], label=f"phi_{j + 1}")
+    a2.plot(x, np.sum(basis_values, axis=1), "k:", label="sum")
+    a2.set_xlabel("x")
+    a2.legend(ncol=5, fontsize=7)
+    a2.grid(True, alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

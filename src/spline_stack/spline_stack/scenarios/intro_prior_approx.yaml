@@ -1,0 +1,20 @@
+name: intro_prior_approx
+description: "Sec 1.1, Fig 1.2: control law (1.2) with prior knowledge f_hat = 0.7 cos x."
+figures: ["Fig 1.2"]
+plant:
+  model: scalar_affine          # xdot = cos x + u (1.1)
+  params: {}
+  x0: [0.0]
+timing: {dt: 0.001, duration: 100, substeps: 1}
+settle_time: 50                  # the reference has period 10*pi s; settle over the last 50 s
+realtime: {rate_hz: 1000}
+reference:
+  type: sinusoids
+  order: 1
+  outputs:
+    - terms: [{amplitude: pi, omega: 0.2, kind: cos}]   # y_d = pi cos 0.2t (Sec 1.1)
+controller:
+  type: scalar_tracking
+  params:
+    lam: 1.0
+    f_hat: {type: cosine, amplitude: 0.7, frequency: 1.0}

@@ -1,0 +1,222 @@
+"""CDR bytes of the adapter's IDL message types equal ROS 2's, checked by two independent serializers.
+
+For every message type: a random non-trivial sample (negative numbers, odd-length
+and non-ASCII strings so string padding and the 8-byte alignment of float64 after
+them are exercised, non-empty sequences) is serialized by cyclonedds (XCDR1), by
+``mcap_ros2`` driven by *our* schema text, and by ``rosbags`` both from its own
+ROS 2 Humble type store and from our schema text.  All must be identical, and
+each serializer must decode the cyclonedds bytes back to the sample.
+"""
+
+from __future__ import annotations
+
+import typing
+
+import numpy as np
+import pytest
+from cyclonedds.idl import IdlStruct
+from cyclonedds.idl import types as idl_types
+from cyclonedds.idl._main import get_extended_type_hints
+from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+from spline_msgs_py import msg
+from spline_msgs_py.msg import idl, schemas
+
+ALL_TYPES = sorted(idl.IDL_TYPES)  # node-facing types + rmw_dds_common discovery types
+INT_RANGES = {"int32": (-2**31, 2**31 - 1), "uint32": (0, 2**32 - 1), "int64": (-2**63, 2**63 - 1),
+              "uint8": (0, 255)}
+WORDS = ["a", "abc", "héllo", "x.theta[rad]", "t[s],x[m],y[m/s]", "odd_len", ""]
+
+
+# ----------------------------------------------------------------------------- sample builders
+def random_sample(cls: type, rng: np.random.Generator, depth: int = 0) -> IdlStruct:
+    """A random instance of an IDL struct, every field non-default where possible."""
+    values = {}
+    for name, hint in get_extended_type_hints(cls).items():
+        values[name] = _random_value(hint, rng, depth)
+    return cls(**values)
+
+
+def _random_value(hint, rng, depth):
+    if isinstance(hint, type) and issubclass(hint, IdlStruct):
+        return random_sample(hint, rng, depth + 1)
+    if isinstance(hint, idl_types.sequence):
+        n = int(rng.integers(1, 4)) if depth < 3 else 0
+        return [_random_value(hint.subtype, rng, depth + 1) for _ in range(n)]
+    if isinstance(hint, idl_types.array):
+        return bytes(rng.integers(0, 256, hint.length).astype(np.uint8))
+    if isinstance(hint, idl_types.bounded_str):
+        return WORDS[int(rng.integers(0, len(WORDS) - 1))][: hint.max_length]
+    if hint is str:
+        # odd-length most of the time, sometimes non-ASCII (UTF-8 byte length != char count)
+        return WORDS[int(rng.integers(0, len(WORDS) - 1))] + "z" * int(rng.integers(0, 3))
+    if hint is bool:
+        return True
+    if typing.get_origin(hint) is typing.Annotated:
+        kind = typing.get_args(hint)[1]
+        if kind == "float64":
+            return float(rng.normal() * 1e3) * (-1 if rng.random() < 0.5 else 1)
+        lo, hi = INT_RANGES[kind]
+        return int(rng.integers(lo, hi, endpoint=True))
+    raise AssertionError(f"no sample generator for {hint!r}")
+
+
+def to_plain(obj, signed_bytes: bool = False):
+    """IDL / mcap_ros2 / rosbags message -> nested dicts, lists and Python scalars.
+
+    ``signed_bytes``: byte arrays (ROS ``char[N]``) as int8 values, which is how
+    ``mcap_ros2`` reads and writes ``char`` (rosbags and rclpy use uint8; same bytes).
+    """
+    if isinstance(obj, (bytes, bytearray)):
+        return [b - 256 if signed_bytes and b > 127 else int(b) for b in obj]
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (list, tuple)):
+        return [to_plain(v, signed_bytes) for v in obj]
+    if isinstance(obj, (bool, int, float, str)):
+        return obj
+    if hasattr(obj, "__dataclass_fields__"):
+        return {k: to_plain(getattr(obj, k), signed_bytes) for k in obj.__dataclass_fields__
+                if not k.startswith("__")}
+    if hasattr(obj, "__slots__"):  # mcap_ros2 dynamic classes
+        return {k: to_plain(getattr(obj, k), signed_bytes) for k in obj.__slots__}
+    raise AssertionError(f"cannot convert {obj!r}")
+
+
+def to_rosbags(typestore, type_name: str, plain: dict):
+    """Build a rosbags message object of ``type_name`` from :func:`to_plain` output."""
+    _, fields = typestore.fielddefs[type_name]
+    kwargs = {name: _rosbags_value(typestore, desc, plain[name]) for name, desc in fields}
+    return typestore.types[type_name](**kwargs)
+
+
+_NP_DTYPES = {"float64": np.float64, "int32": np.int32, "uint32": np.uint32, "int64": np.int64,
+              "uint8": np.uint8, "char": np.uint8, "byte": np.uint8, "bool": np.bool_}
+
+
+def _rosbags_value(typestore, desc, value):
+    nodetype, sub = desc
+    if nodetype == 1:  # BASE
+        return value
+    if nodetype == 2:  # NAME (nested message)
+        return to_rosbags(typestore, sub, value)
+    (subtype, subdesc), _length = sub  # ARRAY (3) or SEQUENCE (4)
+    if subtype == 1 and subdesc[0] != "string":
+        return np.array(value, dtype=_NP_DTYPES[subdesc[0]])
+    return [_rosbags_value(typestore, (subtype, subdesc), v) for v in value]
+
+
+# ----------------------------------------------------------------------------- fixtures
+@pytest.fixture(scope="module")
+def humble():
+    return get_typestore(Stores.ROS2_HUMBLE)
+
+
+@pytest.fixture(scope="module")
+def from_our_schemas():
+    """A rosbags type store built only from our schema texts (checks them independently)."""
+    store = get_typestore(Stores.EMPTY)
+    for name in ALL_TYPES:
+        store.register(get_types_from_msg(msg.schema_text(name), name))
+    return store
+
+
+# ----------------------------------------------------------------------------- tests
+@pytest.mark.parametrize("type_name", ALL_TYPES)
+def test_cdr_bytes_equal_mcap_ros2_and_rosbags_for_random_samples(type_name, humble, from_our_schemas):
+    rng = np.random.default_rng(abs(hash(type_name)) % 2**32)
+    cls = idl.IDL_TYPES[type_name]
+    encoders = serialize_dynamic(type_name, msg.schema_text(type_name))
+    decoders = generate_dynamic(type_name, msg.schema_text(type_name))
+    for _ in range(5):
+        sample = random_sample(cls, rng)
+        plain = to_plain(sample)
+        data = msg.serialize(sample)
+        assert data[:4] == b"\x00\x01\x00\x00"  # CDR_LE encapsulation, options 0
+
+        mcap_plain = to_plain(sample, signed_bytes=True)
+        assert encoders[type_name](mcap_plain) == data
+        assert bytes(humble.serialize_cdr(to_rosbags(humble, type_name, plain), type_name)) == data
+        ours = from_our_schemas.serialize_cdr(to_rosbags(from_our_schemas, type_name, plain), type_name)
+        assert bytes(ours) == data
+
+        # round trips: every decoder reads the cyclonedds bytes back to the sample, exactly
+        assert msg.deserialize(data, cls) == sample
+        assert to_plain(decoders[type_name](data)) == mcap_plain
+        assert to_plain(humble.deserialize_cdr(data, type_name)) == plain
+
+
+@pytest.mark.parametrize("type_name", ALL_TYPES)
+def test_default_constructed_message_equals_schema_defaults(type_name):
+    # mcap_ros2 fills absent fields from the schema text (e.g. Quaternion "float64 w 1"), so
+    # an empty dict encodes the .msg defaults; the IDL defaults must produce the same bytes.
+    cls = idl.IDL_TYPES[type_name]
+    encoders = serialize_dynamic(type_name, msg.schema_text(type_name))
+    assert msg.serialize(cls()) == encoders[type_name]({})
+
+
+def test_quaternion_defaults_to_identity_like_ros2():
+    q = msg.Quaternion()
+    assert (q.x, q.y, q.z, q.w) == (0.0, 0.0, 0.0, 1.0)
+
+
+def test_float64_alignment_after_odd_string_needs_xcdr1():
+    # "t[s]" + NUL = 5 bytes -> in XCDR1 the float64 data after it is aligned to 8, in XCDR2
+    # only to 4.  ROS 2 uses XCDR1; this is why the runtime pins the representation.
+    m = msg.Float64MultiArray(layout=msg.MultiArrayLayout(dim=[msg.MultiArrayDimension("t[s]", 1, 1)]),
+                              data=[-1.5])
+    v1 = m.serialize(use_version_2=False)
+    v2 = m.serialize(use_version_2=True)
+    assert v1 == msg.serialize(m)
+    assert v1 != v2
+    assert np.frombuffer(v1[-8:], "<f8")[0] == -1.5
+    assert (len(v1) - 4) % 8 == 0  # float64 aligned to 8 relative to the end of the 4-byte header
+
+
+def test_deserialize_accepts_dds_padding():
+    # DDS pads payloads to a multiple of 4; received raw bytes may carry up to 3 zero bytes.
+    s = msg.String(data="ab")  # 4 + 4 + 3 = 11 bytes
+    data = msg.serialize(s)
+    assert len(data) == 11
+    assert msg.deserialize(data + b"\x00", msg.String) == s
+
+
+@pytest.mark.parametrize("type_name", ALL_TYPES)
+def test_schema_text_fields_match_rosbags_humble_definitions(type_name, humble, from_our_schemas):
+    # field names and types of every definition reachable from the schema, compared with the
+    # Humble type store's (independent of any sample values)
+    assert from_our_schemas.fielddefs[type_name] == humble.fielddefs[type_name]
+
+
+def test_schema_text_uses_rosbag2_delimiters_and_order():
+    text = msg.schema_text("std_msgs/msg/Float64MultiArray")
+    blocks = text.split("\n" + "=" * 80 + "\n")
+    assert blocks[0] == "MultiArrayLayout layout\nfloat64[] data\n"
+    assert [b.splitlines()[0] for b in blocks[1:]] == [
+        "MSG: std_msgs/MultiArrayLayout", "MSG: std_msgs/MultiArrayDimension"]
+    # depth first, sorted dependencies, each once: Header (and its Time) after Pose's subtree
+    names = [line[5:] for line in msg.schema_text("geometry_msgs/PoseStamped").splitlines()
+             if line.startswith("MSG: ")]
+    assert names == ["geometry_msgs/Pose", "geometry_msgs/Point", "geometry_msgs/Quaternion",
+                     "std_msgs/Header", "builtin_interfaces/Time"]
+
+
+def test_type_names_round_trip_between_ros_and_dds_forms():
+    for name, cls in idl.IDL_TYPES.items():
+        assert msg.ros_type_name(cls) == name
+        assert msg.ros_type_name(cls()) == name
+        assert schemas.dds_type_name(name) == cls.__idl_typename__
+        assert msg.normalize_type_name(name.replace("/msg/", "/")) == name
+    with pytest.raises(KeyError, match="type_name"):
+        msg.schema_text("std_msgs/msg/NoSuchType")
+    with pytest.raises(KeyError, match="dds_name"):
+        schemas.ros_type_name_from_dds("std_msgs::Float64")
+
+
+def test_msg_exports_backend_classes_for_all_node_types():
+    assert msg.BACKEND in ("cyclone", "rclpy")
+    for name in msg.TYPE_NAMES:
+        cls = msg.type_by_name(name)
+        assert msg.ros_type_name(cls) == name
+        assert getattr(msg, name.rsplit("/", 1)[1]) is cls
