@@ -12,16 +12,19 @@ from spline_controller.references import SinusoidSum, SinusoidTerm
 from spline_plant.engine import ControlAffinePlant, Signals, simulate
 
 
-def test_projection_keeps_every_estimate_in_its_box_for_adversarial_inputs():
+@pytest.mark.parametrize("dims", [1, 2])
+def test_projection_keeps_every_estimate_in_its_box_for_adversarial_inputs(dims):
     rng = np.random.default_rng(3)
-    T = TensorBSplineBasis([UniformBSplineBasis(-1, 1, 6), UniformBSplineBasis(0, 2, 5, 3)])
+    T = TensorBSplineBasis([UniformBSplineBasis(-1, 1, 6), UniformBSplineBasis(0, 2, 5, 3)][:dims])
+    if dims == 1:
+        T = T.bases[0]  # the 1-D fast path
     lo = rng.uniform(-2, -0.1, T.size)
     hi = rng.uniform(0.1, 2, T.size)
     for sigma in (0.0, 0.5):
         a = AdaptiveSpline(T, 0.0, gamma=rng.uniform(1, 1e4, T.size) if sigma == 0 else 1e3,
                            lower=lo, upper=hi, sigma=sigma)
         for _ in range(3000):
-            x = rng.uniform([-3, -1], [3, 3])  # also outside the domain
+            x = rng.uniform([-3, -1][:dims], [3, 3][:dims])  # also outside the domain
             a(x)
             big = rng.choice([1e6, -1e6, 1e300, -1e300, rng.normal() * 1e3])
             law = rng.integers(3)

@@ -228,9 +228,10 @@ def test_round_trip_rosbags_reader_counts_and_deserialized_values(round_trip_bag
 def test_rosbags_convert_to_sqlite3_keeps_counts_and_bytes(round_trip_bag, tmp_path):
     directory, written = round_trip_bag
     converted = tmp_path / "converted"
+    script = shutil.which("rosbags-convert", path=str(VENV_BIN)) or shutil.which("rosbags-convert")
+    assert script, "the rosbags-convert console script is not installed"
     result = subprocess.run(
-        [str(VENV_BIN / "rosbags-convert"), "--src", str(directory), "--dst", str(converted),
-         "--dst-storage", "sqlite3"],
+        [script, "--src", str(directory), "--dst", str(converted), "--dst-storage", "sqlite3"],
         capture_output=True, text=True, timeout=60, check=False,
     )
     assert result.returncode == 0, result.stderr
@@ -317,6 +318,19 @@ def test_recover_on_clean_bag_changes_nothing(round_trip_bag, tmp_path):
     assert listed == _count_with_mcap(directory)
 
 
+def test_recover_rebuilds_metadata_yaml_identical_to_the_writers(round_trip_bag, tmp_path):
+    # A kill between finishing a split file and rewriting metadata.yaml leaves it stale or
+    # absent; everything it holds (QoS, type hashes, custom_data) is in the MCAP files too.
+    source, _ = round_trip_bag
+    directory = tmp_path / "nometa"
+    shutil.copytree(source, directory)
+    original = _metadata(directory)
+    (directory / "metadata.yaml").unlink()
+    report = recover(directory)
+    assert report.metadata_rewritten and all(f.action == "kept" for f in report.files)
+    assert _metadata(directory) == original
+
+
 def test_recover_truncated_file_keeps_exactly_the_complete_chunks(tmp_path):
     rng = np.random.default_rng(7)
     source = tmp_path / "src" / "cut"
@@ -336,7 +350,7 @@ def test_recover_truncated_file_keeps_exactly_the_complete_chunks(tmp_path):
                 bag.flush()
                 flushed.append((data_file.stat().st_size, k + 1))
     data_end = flushed[-1][0]
-    cuts = [0, 5, flushed[0][0] - 1, flushed[0][0], *rng.integers(9, data_end, size=7)]
+    cuts = [0, 5, 30, flushed[0][0] - 1, flushed[0][0], *rng.integers(9, data_end, size=7)]
     for i, cut in enumerate(sorted(int(c) for c in cuts)):
         directory = tmp_path / f"cut{i}" / "cut"
         shutil.copytree(source, directory)

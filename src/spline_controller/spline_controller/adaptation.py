@@ -100,6 +100,9 @@ class AdaptiveSpline:
         if np.any(self.anchor < self.lower) or np.any(self.anchor > self.upper):
             raise ValueError("anchor: sigma-modification anchor lies outside the projection box")
         self._b1 = self.basis.bases[0] if self.basis.d == 1 else None
+        # Reused regressor buffers for d > 1 (filled by the compiled kernel when available).
+        self._kidx = np.zeros(self.basis.nnz, dtype=np.int64)
+        self._kval = np.zeros(self.basis.nnz)
         # Uniform gain as a scalar (cheaper); 0.0 means "use the vector".
         self._g0 = float(self.gamma[0]) if np.all(self.gamma == self.gamma[0]) else 0.0
         self._bounded = bool(np.any(np.isfinite(self.lower)) or np.any(np.isfinite(self.upper)))
@@ -113,12 +116,21 @@ class AdaptiveSpline:
         self._leaky = self.sigma > 0.0
         self._w = self._theta0 - self.anchor if self._leaky else self._theta0.copy()
         self._scale = 1.0
+        # 1-D without leakage: theta as a Python list (k-term loops beat numpy calls on 4 floats)
+        self._list = self._b1 is not None and not self._leaky
+        if self._list:
+            self._wl = self._w.tolist()
+            self._lo, self._hi, self._gl = self.lower.tolist(), self.upper.tolist(), self.gamma.tolist()
+            self._start = 0
+            self._vl: list[float] = []
         self._idx: NDArray[np.intp] | slice | None = None
         self._phi: FloatArray | None = None
 
     @property
     def theta(self) -> FloatArray:
         """Current estimate, shape (size,) (a copy)."""
+        if self._list:
+            return np.array(self._wl)
         if not self._leaky:
             return self._w.copy()
         return self.anchor + self._scale * self._w
@@ -128,23 +140,37 @@ class AdaptiveSpline:
         v = np.clip(_vector("theta", value, self.size), self.lower, self.upper)
         self._w = v - self.anchor if self._leaky else v
         self._scale = 1.0
+        if self._list:
+            self._wl = v.tolist()
 
     # -- evaluation --------------------------------------------------------------------------
     def __call__(self, x: ArrayLike) -> float:
         """``f_hat(x) = theta_hat^T B(x)``; caches the regressor for the next ``adapt_*``."""
-        if self._b1 is not None:  # 1-D fast path: a contiguous slice of k coefficients
+        if self._list:
+            start, v = self._b1.sparse(x if isinstance(x, float) else float(x[0]))
+            self._start, self._vl = start, v
+            self._idx = None
+            w = self._wl
+            acc = 0.0
+            for r, vr in enumerate(v):
+                acc += w[start + r] * vr
+            return acc
+        if self._b1 is not None:  # 1-D with leakage: a contiguous slice of k coefficients
             start, v = self._b1.sparse(x if isinstance(x, float) else float(x[0]))
             idx: NDArray[np.intp] | slice = slice(start, start + self._b1.k)
             phi = np.array(v)
         else:
-            idx, phi = self.basis.sparse(x)
+            self.basis.sparse_into(np.asarray(x, dtype=float), self._kidx, self._kval)
+            idx, phi = self._kidx, self._kval
         self._idx, self._phi = idx, phi
         if not self._leaky:
             return float(self._w[idx] @ phi)
         return float(self.anchor[idx] @ phi + self._scale * (self._w[idx] @ phi))
 
     def regressor(self) -> tuple[NDArray[np.intp] | slice, FloatArray]:
-        """The sparse regressor cached by the last evaluation."""
+        """The sparse regressor cached by the last evaluation (internal buffers: copy to keep)."""
+        if self._list and self._vl:
+            return slice(self._start, self._start + len(self._vl)), np.array(self._vl)
         if self._idx is None or self._phi is None:
             raise RuntimeError("evaluate the approximator before adapting it")
         return self._idx, self._phi
@@ -152,15 +178,22 @@ class AdaptiveSpline:
     def _step(self, idx: NDArray[np.intp] | slice, gain: float, phi: FloatArray) -> None:
         """theta[idx] += gain * Gamma[idx] * phi, then project those components (no other
         component moved)."""
+        if self._list:
+            start, w, lo, hi, g = self._start, self._wl, self._lo, self._hi, self._gl
+            for r, vr in enumerate(phi):
+                i = start + r
+                wi = w[i] + gain * g[i] * vr
+                w[i] = lo[i] if wi < lo[i] else (hi[i] if wi > hi[i] else wi)
+            return
         delta = (gain * self._g0) * phi if self._g0 else gain * self.gamma[idx] * phi
         if not self._leaky:  # w is theta itself
             w = self._w[idx] + delta
-            if self._bounded:
-                np.clip(w, self.lower[idx], self.upper[idx], out=w)
+            if self._bounded:  # np.maximum/np.minimum: same result as np.clip, less overhead
+                np.minimum(np.maximum(w, self.lower[idx], out=w), self.upper[idx], out=w)
             self._w[idx] = w
         elif self._bounded:
             th = self.anchor[idx] + self._scale * self._w[idx] + delta
-            np.clip(th, self.lower[idx], self.upper[idx], out=th)
+            np.minimum(np.maximum(th, self.lower[idx], out=th), self.upper[idx], out=th)
             self._w[idx] = (th - self.anchor[idx]) / self._scale
         else:
             self._w[idx] += delta / self._scale
@@ -173,6 +206,11 @@ class AdaptiveSpline:
         ``g`` approximator (the seed's ``theta_tilde_dot = -Gamma e phi`` with
         ``theta_tilde = theta - theta_hat``).
         """
+        if self._list:
+            if not self._vl:
+                raise RuntimeError("evaluate the approximator before adapting it")
+            self._step(slice(0), dt * signal, self._vl)  # type: ignore[arg-type]
+            return
         idx, phi = self.regressor()
         self._step(idx, dt * signal, phi)
 
@@ -186,6 +224,11 @@ class AdaptiveSpline:
         the estimate; see the errata.)
         """
         idx, phi = self.regressor()
+        if self._list:
+            theta = np.array(self._wl[idx])
+            eps = float(theta @ phi) - target
+            self._step(idx, -dt * eps / (1.0 + kappa * float(phi @ phi)), self._vl)  # type: ignore[arg-type]
+            return
         theta = self._w[idx] if not self._leaky else self.anchor[idx] + self._scale * self._w[idx]
         eps = float(theta @ phi) - target
         m2 = 1.0 + kappa * float(phi @ phi)

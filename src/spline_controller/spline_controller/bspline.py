@@ -233,6 +233,23 @@ class TensorBSplineBasis:
         grids = np.meshgrid(*[np.arange(bb.k) for bb in bases], indexing="ij")
         self._offsets = sum(g.ravel() * s for g, s in zip(grids, self.strides)).astype(np.intp)
         self.nnz = self._offsets.size
+        # Parameters for the optional compiled kernel (see _kernels.py).
+        self._ka = np.array([bb.a for bb in bases])
+        self._ks = np.array([bb.scale for bb in bases])
+        self._kn = np.array([bb.n for bb in bases], dtype=np.int64)
+        self._kk = np.array([bb.k for bb in bases], dtype=np.int64)
+        self._kst = np.array(self.strides, dtype=np.int64)
+
+    def sparse_into(self, x: FloatArray, idx_out: NDArray[np.int64], val_out: FloatArray) -> None:
+        """:meth:`sparse` into preallocated arrays (compiled kernel when numba is available)."""
+        from . import _kernels
+
+        if _kernels.tensor_sparse is not None:
+            _kernels.tensor_sparse(x, self._ka, self._ks, self._kn, self._kk, self._kst, idx_out, val_out)
+        else:
+            idx, vals = self.sparse(x)
+            idx_out[:] = idx
+            val_out[:] = vals
 
     def __repr__(self) -> str:
         return f"TensorBSplineBasis({list(self.bases)!r})"

@@ -295,7 +295,7 @@ def simulate(
     Y = np.empty((n, plant.n_outputs))
     YD = np.empty((n, plant.n_outputs))
     log = getattr(controller, "log", None)
-    extras: dict[str, list[FloatArray]] = {}
+    logged: list[dict[str, float]] = []
     controller.reset()
     rhs = plant.rhs
     h = dt / substeps
@@ -315,8 +315,7 @@ def simulate(
         U[k] = u
         Y[k] = output(x)
         if log is not None:
-            for key, val in log().items():
-                extras.setdefault(key, []).append(np.asarray(val, dtype=float))
+            logged.append(log())
         if k == n - 1:
             break
         if solve_ivp is None:
@@ -336,7 +335,7 @@ def simulate(
     return SimResult(
         t=t_grid, x=X, u=U, y=Y, yd=YD, e=Y - YD,
         states=plant.states, inputs=plant.inputs, outputs=plant.outputs,
-        extras={k: np.array(v) for k, v in extras.items()},
+        extras={key: np.array([row[key] for row in logged], dtype=float) for key in (logged[0] if logged else ())},
     )
 
 

@@ -8,10 +8,11 @@ Crash-safety mechanism (see ``docs/recording.md``)
   complete chunk carries its own CRC, so after a ``kill -9`` every message of every complete
   chunk is recoverable; only the open chunk (at most ``flush_seconds`` of data, plus the
   time the final flush was in progress) is lost.
-* Every ``split_seconds`` of log time the file is finalised (summary, footer, ``fsync``) and
-  a new ``<stem>_<i+1>.mcap`` is started; ``metadata.yaml`` is then rewritten atomically
-  (temp file + ``fsync`` + ``os.replace``) listing only finalised files, so the bag as
-  described by ``metadata.yaml`` is always readable by rosbag2 tools, even mid-recording.
+* Every ``split_seconds`` of log time the file is finalised (summary, footer, magic, handed
+  to the OS) and a new ``<stem>_<i+1>.mcap`` is started; a background thread then ``fsync``s
+  the finished file and rewrites ``metadata.yaml`` atomically (temp file + ``fsync`` +
+  ``os.replace``) listing only finalised files, so the bag as described by
+  ``metadata.yaml`` is always readable by rosbag2 tools, even mid-recording.
 * The writer holds an ``flock`` on the directory; :func:`~spline_msgs_py.bag.recover`
   refuses to touch a bag whose writer is alive and repairs the unfinished last file after a
   crash.

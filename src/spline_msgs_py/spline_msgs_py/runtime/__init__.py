@@ -1,0 +1,116 @@
+"""The one runtime API every node uses (nodes never import rclpy or cyclonedds).
+
+Backend: real ``rclpy`` when importable, else the project's Cyclone DDS adapter;
+``SPLINE_STACK_BACKEND=cyclone|rclpy`` overrides (see :mod:`spline_msgs_py.msg._backend`).
+
+Typical node module::
+
+    from spline_msgs_py import runtime, topics
+    from spline_msgs_py.convert import SignalLayout, decode, encode
+
+    class PlantNode(runtime.Node):
+        def __init__(self):
+            super().__init__("plant")
+            dt = self.declare_parameter("dt", 0.001, "step [s]", read_only=True).value
+            spec = topics.PLANT_STATE
+            self.pub = self.create_publisher(spec.msg_type, spec.name, spec.qos)
+            self.timer = self.create_timer(dt, self.step)
+
+    def main(args=None):
+        return runtime.run(PlantNode, args)
+
+API (both backends): ``init(args=None)``, ``ok()``, ``shutdown()``, ``spin(node)``,
+``spin_once(node, timeout_sec=None)``, ``spin_until(node, predicate, timeout_sec=None)``,
+``run(node_factory, args=None) -> exit code``, ``Node(name, namespace='')`` with
+``create_publisher(msg_type, topic, qos=None)``,
+``create_subscription(msg_type, topic, callback, qos=None, raw=False)``,
+``create_timer(period_s, callback)`` (``timer.missed``), ``declare_parameter(name, value,
+description='', read_only=False)``, ``get_parameter(name).value``, ``set_parameters``,
+``add_on_set_parameters_callback``, ``check_parameter_overrides()``, ``get_logger()``,
+``get_clock().now().nanoseconds``, ``count_publishers/count_subscribers(topic)``,
+``wait_for_endpoints(topic, publishers=, subscribers=, timeout_sec=)``, ``destroy_node()``;
+``publisher.wait_for_subscriptions(count, timeout_sec)``,
+``subscription.wait_for_publishers(count, timeout_sec)``.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from typing import Any, Callable, Sequence
+
+from spline_msgs_py.convert import SplineMsgsError
+from spline_msgs_py.msg._backend import selected_backend
+from spline_msgs_py.topics import QosProfile
+
+from .arguments import parse_ros_args, remove_ros_args
+from .errors import (
+    ArgumentError, NotInitialized, ParameterAlreadyDeclared, ParameterError, ParameterNotDeclared,
+    ParameterReadOnly, ParameterRejected, ParameterTypeError, ParamsFileError, SplineRuntimeError,
+    TopicMismatch, UnknownParameter,
+)
+
+#: ``"rclpy"`` or ``"cyclone"``.
+BACKEND: str = selected_backend()
+
+if BACKEND == "rclpy":  # pragma: no cover - rclpy is not installable on the dev machines
+    from ._rclpy import (
+        Node, Parameter, ParameterType, SetParametersResult, SingleThreadedExecutor, get_global_executor,
+        init, ok, shutdown, spin, spin_once, spin_until, try_shutdown,
+    )
+else:
+    from ._cyclone import (
+        Node, Publisher, SingleThreadedExecutor, Subscription, Timer, get_default_context, get_global_executor,
+        init, ok, shutdown, spin, spin_once, spin_until, try_shutdown,
+    )
+    from .parameters import Parameter, ParameterType, SetParametersResult
+
+__all__ = [
+    "BACKEND", "init", "ok", "shutdown", "try_shutdown", "spin", "spin_once", "spin_until", "run", "Node",
+    "SingleThreadedExecutor", "get_global_executor", "Parameter", "ParameterType", "SetParametersResult",
+    "QosProfile", "remove_ros_args", "parse_ros_args",
+    "SplineRuntimeError", "NotInitialized", "ArgumentError", "TopicMismatch", "ParameterError",
+    "ParameterNotDeclared", "ParameterAlreadyDeclared", "ParameterTypeError", "ParameterReadOnly",
+    "ParameterRejected", "UnknownParameter", "ParamsFileError",
+]
+
+
+def run(node_factory: Callable[[], Any], args: Sequence[str] | None = None) -> int:
+    """``main`` of a node program: init, build the node, spin until SIGINT/SIGTERM, clean up.
+
+    Parameters
+    ----------
+    node_factory : callable
+        Builds the node (a ``Node`` subclass, or a lambda), after :func:`init`.
+    args : list of str, optional
+        Command line (default ``sys.argv``).
+
+    Returns
+    -------
+    int
+        0 after a normal or signal-triggered shutdown (quietly); 2 if start-up failed
+        with a stack error or ``ValueError`` (bad argument, parameter or config: one line on
+        stderr naming it).  Exceptions raised by callbacks while spinning propagate.
+    """
+    node = None
+    prog = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else "node"
+    try:
+        try:
+            init(args=args)
+            node = node_factory()
+            if hasattr(node, "check_parameter_overrides"):
+                node.check_parameter_overrides()
+        except (SplineMsgsError, ValueError) as exc:  # start-up configuration errors: one line
+            print(f"{prog}: error: {exc}", file=sys.stderr, flush=True)
+            return 2
+        try:
+            spin(node)
+        except KeyboardInterrupt:
+            pass
+        return 0
+    finally:
+        try:
+            if node is not None:
+                node.destroy_node()
+        finally:
+            shutdown()
