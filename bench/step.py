@@ -62,7 +62,7 @@ def bench_approximator(quick: bool) -> None:
 def bench_scenario(quick: bool) -> None:
     import control as ct
 
-    from spline_stack.scenario import load_scenario
+    from spline_plant.scenario import load_scenario
     from spline_stack.simulate import run_scenario
 
     print("\n## intro_spline_adaptive, 100 s at 1 ms (median wall time of 3 runs)")

@@ -434,6 +434,10 @@ def test_writer_rejects_bad_arguments_and_states(tmp_path):
         bag.write("/nope", T0, _clock(T0))
     with pytest.raises(ValueError):
         bag.write("/clock", -1, _clock(T0))
+    with pytest.raises(TypeError):
+        bag.write("/clock", T0, "not bytes")  # rejected before anything is encoded
+    with pytest.raises(TypeError):
+        bag.write("/clock", 1.5, _clock(T0))
     bag.write("/clock", T0, _clock(T0))
     bag.finish()
     bag.finish()  # idempotent
@@ -482,20 +486,24 @@ def test_kill_minus_9_writer_loses_at_most_the_last_second(tmp_path):
         ready = lines.next(timeout=30.0)
         assert ready is not None and ready.startswith("READY"), ready
         t0 = int(ready.split()[1])
-        while True:  # synchronise on the progress output: >= 2.5 s handed to the writer
+        # Synchronise on the progress output: kill once 2.9 s are handed to the writer.
+        # Flushes are phase-locked to the 1 s splits (a new file starts with a flush), so
+        # 2.9 s (+ the checks below) lands late in a 0.5 s flush interval: near worst case.
+        while True:
             line = lines.next(timeout=10.0)
             assert line is not None, proc.stderr.read().decode()
             _, k, t_k, _ = line.split()
             last_k = int(k)
-            if int(t_k) - t0 >= 2_500_000_000:
+            if int(t_k) - t0 >= 2_900_000_000:
                 break
         # While it runs: recovery refuses, and the finalised files are readable already.
         with pytest.raises(BagInUseError):
             recover(directory)
         live = summary(directory)
-        assert live.needs_recovery and len(live.files) >= 1
-        with RosbagsReader(directory) as reader:
-            assert reader.message_count == live.message_count > 0
+        assert live.needs_recovery and len(live.files) >= 2 and live.message_count > 0
+        with RosbagsReader(directory) as reader:  # may see a newer split than `live`
+            assert sum(1 for _ in reader.messages()) == reader.message_count
+            assert reader.message_count >= live.message_count
     finally:
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
@@ -520,16 +528,15 @@ def test_kill_minus_9_writer_loses_at_most_the_last_second(tmp_path):
         assert message.type_name == bm.TOPICS[message.topic][0]
         ticks[message.topic].append(k)
     losses = {}
+    horizon = last_k - 1_000_000_000 // bm.PERIOD_NS  # newest tick that must survive
     for topic, got in ticks.items():
         every = 1 if topic != "/status" else bm.STATUS_EVERY
         assert got == list(range(0, len(got) * every, every)), f"{topic}: gap or duplicate"
-        newest = got[-1]
-        assert newest <= last_k + 1  # nothing invented beyond what was handed over
-        losses[topic] = (t_last - (t0 + newest * bm.PERIOD_NS)) * 1e-9
-        if topic != "/status":
-            assert losses[topic] <= 1.0, f"{topic}: lost {losses[topic]:.3f} s > 1 s"
-    assert t0 + ticks["/status"][-1] * bm.PERIOD_NS >= t_last - 1_000_000_000 - (
-        bm.STATUS_EVERY * bm.PERIOD_NS)
+        required = list(range(0, horizon + 1, every))  # every message with t <= t_last - 1 s
+        assert got[: len(required)] == required, f"{topic}: lost data older than 1 s"
+        # Nothing beyond what the process wrote: at most the ticks after its last report.
+        assert got[-1] <= last_k + bm.REPORT_EVERY
+        losses[topic] = (t_last - (t0 + got[-1] * bm.PERIOD_NS)) * 1e-9
     print(f"\nkill -9: last reported tick {last_k}, loss per topic [s]: "
           + ", ".join(f"{t}={v:.3f}" for t, v in losses.items()))
 

@@ -18,7 +18,7 @@ for pkg in (spline_controller, spline_plant):
         if any(part in skip for part in m.name.split('.')):
             continue
         importlib.import_module(m.name)
-from spline_stack.scenario import load_scenario
+from spline_plant.scenario import load_scenario
 from spline_stack.simulate import run_scenario
 scn = load_scenario('adaptive_fg')
 print(run_scenario(scn).e.shape)

@@ -18,6 +18,7 @@ ARRAY = "std_msgs/msg/Float64MultiArray"
 STRING = "std_msgs/msg/String"
 PERIOD_NS = 1_000_000  # 1 kHz ticks
 STATUS_EVERY = 100  # /status at 10 Hz
+REPORT_EVERY = 10  # bag_writer_proc prints PROGRESS after every 10th tick
 
 #: topic -> (type, QoS as rosbag2 YAML text or None)
 TOPICS = {

@@ -4,7 +4,7 @@ Usage: ``python bag_writer_proc.py DIR [--seconds S] [--split S] [--flush S]``
 
 Protocol on stdout (one line each, flushed):
 ``READY <t0_ns>``                          writer open, topics added
-``PROGRESS <k> <t_k_ns> <cost_us_median>``  every 10 ticks, *after* ``write()`` of every
+``PROGRESS <k> <t_k_ns> <cost_us_median>``  every 10th tick, *after* ``write()`` of every
                                            message of tick ``k`` returned (handed over)
 ``DONE <k>``                               only if it was not killed first
 
@@ -62,7 +62,7 @@ def main() -> int:
             costs.append((perf() - c0) * 1e-3)
         if k % 1000 == 999:
             median_us = statistics.median(costs[-3000:])
-        if k % 10 == 9:
+        if k % bm.REPORT_EVERY == bm.REPORT_EVERY - 1:
             out.write(f"PROGRESS {k} {t_k} {median_us:.2f}\n")
             out.flush()
     writer.finish()

@@ -6,7 +6,7 @@ import json
 import sys
 from pathlib import Path
 
-from .scenario import ScenarioError, list_scenarios, load_scenario
+from spline_plant.scenario import ScenarioError, list_scenarios, load_scenario
 
 __all__ = ["main"]
 

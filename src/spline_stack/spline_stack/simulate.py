@@ -15,7 +15,8 @@ from spline_plant.engine import SimResult, simulate
 
 from . import plots
 from .metrics import tracking_metrics
-from .scenario import Scenario, ScenarioError, check_keys, number, section
+from spline_controller.builders import build_basis, build_controller, build_reference
+from spline_plant.scenario import Scenario, ScenarioError, check_keys, number, section
 
 __all__ = ["run_scenario", "write_outputs", "run_fit", "ProgressBar"]
 
@@ -45,8 +46,8 @@ class ProgressBar:
 def run_scenario(scn: Scenario, *, progress: bool = False, integrator: str = "rk4") -> SimResult:
     """Simulate a closed-loop scenario in one process."""
     plant = scn.build_plant()
-    reference = scn.build_reference()
-    controller = scn.build_controller(plant)
+    reference = build_reference(scn)
+    controller = build_controller(scn, plant)
     if reference.n_outputs != plant.n_outputs:
         raise ScenarioError("reference.outputs", f"has {reference.n_outputs} outputs, the plant {plant.n_outputs}")
     bar = ProgressBar(scn.name, enabled=progress)
@@ -93,8 +94,6 @@ def run_fit(scn: Scenario, out: Path) -> dict[str, Any]:
         raise ScenarioError("fit.function.type", "only 'cosine' is supported")
     amp = number(fn.get("amplitude", 1.0), "fit.function.amplitude")
     w = number(fn.get("frequency", 1.0), "fit.function.frequency")
-    from .builders import build_basis
-
     basis = build_basis(section(spec, "basis", "fit"), "fit.basis")
     if not isinstance(basis, UniformBSplineBasis):
         raise ScenarioError("fit.basis", "the fit scenario takes a 1-D basis")

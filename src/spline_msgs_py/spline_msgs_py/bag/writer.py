@@ -64,6 +64,7 @@ _COMPRESSION = {
 }
 _CHUNK_SIZE = 8 * 1024 * 1024  # chunks close by time (flush), this only caps huge bursts
 _monotonic = time.monotonic
+_U64 = 1 << 64
 
 
 @dataclass
@@ -331,15 +332,21 @@ class BagWriter:
         BagStateError
             Unknown topic, or the writer is finished.
         ValueError
-            Negative or non-integer time.
+            Time outside [0, 2**64) ns.
+        TypeError
+            ``data`` is not bytes-like, or a time is not an integer.
         """
         entry = self._topics.get(topic)
         if entry is None:
             raise BagStateError(f"topic {topic!r} was not added; call add_topic() first")
+        # Validate everything before mcap starts encoding: a failure half-way through a
+        # record would corrupt the whole open chunk.
+        if not isinstance(data, (bytes, bytearray, memoryview)):
+            raise TypeError(f"data: expected CDR bytes, got {type(data).__name__}")
         log_time_ns = operator.index(log_time_ns)
         publish_time_ns = log_time_ns if publish_time_ns is None else operator.index(publish_time_ns)
-        if log_time_ns < 0 or publish_time_ns < 0:
-            raise ValueError("log_time_ns/publish_time_ns: must be >= 0")
+        if not (0 <= log_time_ns < _U64 and 0 <= publish_time_ns < _U64):
+            raise ValueError("log_time_ns/publish_time_ns: must be in [0, 2**64) ns")
         with self._lock:
             if self._closed or self._error is not None:
                 self._check_open()

@@ -1054,7 +1054,7 @@ class SingleThreadedExecutor:
                     and (end is None or timer.next_deadline_ns <= end)):
                 deadline = timer.next_deadline_ns
                 while time.monotonic_ns() < deadline:
-                    os.sched_yield()
+                    pass  # busy-wait: sched_yield() could hand the core away for a whole slice
                 self._fire_due()
                 return
             if end is not None and now >= end:

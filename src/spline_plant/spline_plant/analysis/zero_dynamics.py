@@ -478,6 +478,8 @@ class ZeroDynamics:
     def jacobian(self, eta: ArrayLike | None = None, rel_step: float = 1e-4) -> FloatArray:
         """Jacobian of the zero dynamics at ``eta`` (default: the point), shape (d, d)."""
         eta0 = self.eta_of(self.x_ref) if eta is None else np.asarray(eta, dtype=float)
+        if self.dimension == 0:
+            return np.zeros((0, 0))
         return _fd_jacobian(self.vector_field, eta0, rel_step)
 
     def analyze(self, eta: ArrayLike | None = None, eq_tol: float = 1e-7) -> ZeroDynamicsResult:
@@ -614,7 +616,7 @@ def plot_phase_portrait(
     grid: int = 25,
     orbits: Sequence[Sequence[float]] = (),
     t_final: float = 10.0,
-    dt: float = 0.02,
+    dt: float = 0.05,
     title: str | None = None,
 ) -> str:
     """Draw a phase portrait of the zero dynamics into a PNG (matplotlib Agg canvas, no pyplot).

@@ -11,18 +11,43 @@ from typing import Any
 
 import numpy as np
 
-from spline_controller.adaptation import AdaptiveSpline
-from spline_controller.bspline import TensorBSplineBasis, UniformBSplineBasis, fit_lstsq
-from spline_controller.controllers import ScalarTrackingController
-from spline_controller.references import (
-    ConstantReference, MultiReference, SinusoidSum, SinusoidTerm, SmoothStep,
-)
+from collections.abc import Callable
 
-from .scenario import (
-    CONTROLLER_BUILDERS, REFERENCE_BUILDERS, ScenarioError, check_keys, number, numbers, section,
-)
+from spline_plant.scenario import Scenario, ScenarioError, check_keys, number, numbers, section
 
-__all__ = ["build_basis", "build_approximator"]
+from .adaptation import AdaptiveSpline
+from .bspline import TensorBSplineBasis, UniformBSplineBasis, fit_lstsq
+from .controllers import ScalarTrackingController
+from .references import ConstantReference, MultiReference, SinusoidSum, SinusoidTerm, SmoothStep
+
+__all__ = ["build_basis", "build_approximator", "build_reference", "build_controller",
+           "CONTROLLER_BUILDERS", "REFERENCE_BUILDERS"]
+
+CONTROLLER_BUILDERS: dict[str, Callable[..., Any]] = {}
+REFERENCE_BUILDERS: dict[str, Callable[..., Any]] = {}
+
+
+def build_reference(scn: Scenario):
+    """The scenario's reference (``reference.type`` picks the builder)."""
+    spec = section(scn.raw, "reference", "")
+    kind = str(section(spec, "type", "reference"))
+    try:
+        builder = REFERENCE_BUILDERS[kind]
+    except KeyError:
+        raise ScenarioError("reference.type", f"unknown {kind!r}; known: {sorted(REFERENCE_BUILDERS)}") from None
+    return builder(spec, "reference")
+
+
+def build_controller(scn: Scenario, plant):
+    """The scenario's controller for ``plant`` (``controller.type`` picks the builder)."""
+    spec = section(scn.raw, "controller", "")
+    kind = str(section(spec, "type", "controller"))
+    try:
+        builder = CONTROLLER_BUILDERS[kind]
+    except KeyError:
+        raise ScenarioError("controller.type", f"unknown {kind!r}; known: {sorted(CONTROLLER_BUILDERS)}") from None
+    params = section(spec, "params", "controller", required=False, default={}) or {}
+    return builder(params, plant, scn, "controller.params")
 
 
 # -- references ------------------------------------------------------------------------------

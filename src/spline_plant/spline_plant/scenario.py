@@ -1,4 +1,7 @@
-"""Scenario files: load, validate (errors name the field), and build plant, reference, controller.
+"""Scenario files: load and validate (errors name the field); build the plant.
+
+The controller and reference are built by :mod:`spline_controller.builders` (that package
+depends on this one, not the reverse).
 
 A scenario is a YAML file (see ``scenarios/*.yaml``)::
 
@@ -34,11 +37,13 @@ __all__ = [
     "ScenarioError",
     "Scenario",
     "load_scenario",
+    "parse_scenario",
     "list_scenarios",
     "scenario_path",
     "number",
-    "CONTROLLER_BUILDERS",
-    "REFERENCE_BUILDERS",
+    "numbers",
+    "section",
+    "check_keys",
 ]
 
 
@@ -166,26 +171,6 @@ class Scenario:
             return plant.default_x0()
         return np.array(numbers(v, "plant.x0", plant.n_states))
 
-    def build_reference(self):
-        spec = section(self.raw, "reference", "")
-        kind = str(section(spec, "type", "reference"))
-        try:
-            builder = REFERENCE_BUILDERS[kind]
-        except KeyError:
-            raise ScenarioError("reference.type", f"unknown {kind!r}; known: {sorted(REFERENCE_BUILDERS)}") from None
-        return builder(spec, "reference")
-
-    def build_controller(self, plant):
-        spec = section(self.raw, "controller", "")
-        kind = str(section(spec, "type", "controller"))
-        try:
-            builder = CONTROLLER_BUILDERS[kind]
-        except KeyError:
-            raise ScenarioError("controller.type", f"unknown {kind!r}; known: {sorted(CONTROLLER_BUILDERS)}") from None
-        params = section(spec, "params", "controller", required=False, default={}) or {}
-        return builder(params, plant, self, "controller.params")
-
-
 _TOP = {"name", "description", "figures", "kind", "plant", "reference", "controller", "timing",
         "settle_time", "realtime", "fit", "notes", "twin_of"}
 
@@ -231,7 +216,12 @@ def parse_scenario(data: Any, source: str = "<memory>") -> Scenario:
 
 
 def _scenario_dir() -> Path:
-    return Path(str(resources.files("spline_stack") / "scenarios"))
+    """The shipped scenarios (package data of ``spline_stack``, found at run time; this module
+    does not import it)."""
+    try:
+        return Path(str(resources.files("spline_stack") / "scenarios"))
+    except ModuleNotFoundError:
+        return Path(__file__).resolve().parents[2] / "spline_stack" / "spline_stack" / "scenarios"
 
 
 def list_scenarios() -> list[str]:
@@ -261,8 +251,3 @@ def load_scenario(name_or_path: str) -> Scenario:
     return parse_scenario(data, str(path))
 
 
-# Registries filled by spline_stack.builders (imported below to avoid cycles).
-CONTROLLER_BUILDERS: dict[str, Callable[..., Any]] = {}
-REFERENCE_BUILDERS: dict[str, Callable[..., Any]] = {}
-
-from . import builders as _builders  # noqa: E402,F401  (registers the builders)
