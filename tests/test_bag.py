@@ -114,7 +114,9 @@ def _write_round_trip_bag(directory: Path, version: int = 9) -> list[dict[str, A
 def _expected_order(written: list[dict[str, Any]]) -> list[BagMessage]:
     type_of = {"/clock": CLOCK, "/plant/state": ARRAY, "/status": STRING}
     ordered = sorted(written, key=lambda m: m["t"])  # stable: ties keep writing order
-    return [BagMessage(m["topic"], type_of[m["topic"]], m["t"], m["pub"], m["data"]) for m in ordered]
+    return [
+        BagMessage(m["topic"], type_of[m["topic"]], m["t"], m["pub"], m["data"]) for m in ordered
+    ]
 
 
 def _decoded_value(topic: str, msg: Any) -> Any:
@@ -255,9 +257,12 @@ def test_metadata_yaml_is_rosbag2_v9_with_counts_equal_to_actual_counts(round_tr
     assert [f["path"] for f in info["files"]] == info["relative_file_paths"]
     actual = _count_with_mcap(directory)
     assert actual == Counter(m["topic"] for m in written)
-    listed = {t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]}
+    listed = {
+        t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]
+    }
     assert listed == actual
-    assert info["message_count"] == sum(actual.values()) == sum(f["message_count"] for f in info["files"])
+    assert info["message_count"] == sum(actual.values())
+    assert info["message_count"] == sum(f["message_count"] for f in info["files"])
     times = [m["t"] for m in written]
     assert info["starting_time"]["nanoseconds_since_epoch"] == min(times)
     assert info["duration"]["nanoseconds"] == max(times) - min(times)
@@ -280,7 +285,8 @@ def test_schema_text_has_rosbag2_dependency_layout():
     assert blocks[0].startswith("std_msgs/MultiArrayLayout layout\n")
     assert sorted(b.splitlines()[0] for b in blocks[1:]) == [
         "MSG: std_msgs/MultiArrayDimension", "MSG: std_msgs/MultiArrayLayout"]
-    assert ros2msg_schema(CLOCK).split(SEPARATOR + "\n")[1].startswith("MSG: builtin_interfaces/Time")
+    clock_blocks = ros2msg_schema(CLOCK).split(SEPARATOR + "\n")
+    assert clock_blocks[1].startswith("MSG: builtin_interfaces/Time\n")
 
 
 def test_humble_v5_bag_is_readable_by_rosbags_and_recover_keeps_it(tmp_path):

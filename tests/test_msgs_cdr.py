@@ -220,3 +220,136 @@ def test_msg_exports_backend_classes_for_all_node_types():
         cls = msg.type_by_name(name)
         assert msg.ros_type_name(cls) == name
         assert getattr(msg, name.rsplit("/", 1)[1]) is cls
+
+
+# ============================================================================ signal convention
+import array  # noqa: E402
+import math  # noqa: E402
+
+from spline_msgs_py import convert, topics  # noqa: E402
+from spline_msgs_py.convert import (  # noqa: E402
+    LabelMismatch, MalformedLayout, MessageRejected, NonFinite, SignalLayout, SplineMsgsError, WrongLength,
+    decode, encode,
+)
+
+PENDULUM = SignalLayout(("x.theta", "x.theta_dot", "y.theta"), ("rad", "rad/s", "rad"))
+
+
+def test_signal_label_names_every_element_including_time():
+    assert PENDULUM.label == "t[s],x.theta[rad],x.theta_dot[rad/s],y.theta[rad]"
+    assert PENDULUM.size == 4 and len(PENDULUM) == 3 and PENDULUM.index("x.theta_dot") == 1
+    assert SignalLayout.parse(PENDULUM.label) == PENDULUM
+    assert SignalLayout.parse("t[s]") == SignalLayout((), ())
+    assert SignalLayout.parse("t[s],n.rejected[]").units == ("",)
+
+
+def test_encode_builds_the_convention_and_decode_inverts_it_exactly():
+    rng = np.random.default_rng(7)
+    for step in (0, 1, 12345):
+        values = rng.normal(size=3) * 10.0 ** rng.integers(-300, 300, size=3)
+        t = step * 0.001  # sender's exact sample time
+        m = encode(PENDULUM, t, values)
+        assert list(m.data) == [t, *values.tolist()]
+        (dim,) = m.layout.dim
+        assert (dim.label, dim.size, dim.stride, m.layout.data_offset) == (PENDULUM.label, 4, 4, 0)
+        t2, v2 = decode(msg.deserialize(msg.serialize(m), msg.Float64MultiArray), PENDULUM)
+        assert t2 == t and np.array_equal(v2, values) and v2.dtype == np.float64
+        # the label alone (e.g. read from a bag) recovers names and units
+        assert SignalLayout.parse(dim.label) == PENDULUM
+
+
+def test_decode_accepts_rclpy_style_array_data_and_returns_a_copy():
+    m = encode(PENDULUM, 0.5, [1.0, -2.0, 3.0])
+    m.data = array.array("d", m.data)  # what rclpy puts in a float64[] field
+    t, v = decode(m, PENDULUM)
+    v[0] = 99.0
+    assert t == 0.5 and m.data[1] == 1.0
+
+
+def _with(m, **changes):
+    m = msg.deserialize(msg.serialize(m), msg.Float64MultiArray)
+    for path, value in changes.items():
+        obj = m
+        *parents, leaf = path.split("__")
+        for p in parents:
+            obj = getattr(obj, p) if not p.isdigit() else obj[int(p)]
+        setattr(obj, leaf, value)
+    return m
+
+
+@pytest.mark.parametrize("change, exc, reason", [
+    ({"data": [0.0, 1.0, 2.0]}, WrongLength, "wrong_length"),
+    ({"data": [0.0, 1.0, 2.0, 3.0, 4.0]}, WrongLength, "wrong_length"),
+    ({"layout__dim__0__size": 5}, WrongLength, "wrong_length"),
+    ({"layout__dim__0__stride": 3}, WrongLength, "wrong_length"),
+    ({"layout__dim__0__label": "t[s],x.theta[deg],x.theta_dot[rad/s],y.theta[rad]"}, LabelMismatch,
+     "label_mismatch"),
+    ({"layout__dim__0__label": "t[s],x.theta_dot[rad/s],x.theta[rad],y.theta[rad]"}, LabelMismatch,
+     "label_mismatch"),
+    ({"data": [math.nan, 1.0, 2.0, 3.0]}, NonFinite, "non_finite"),
+    ({"data": [0.0, 1.0, math.inf, 3.0]}, NonFinite, "non_finite"),
+    ({"layout__dim": []}, MalformedLayout, "malformed_layout"),
+    ({"layout__data_offset": 1}, MalformedLayout, "malformed_layout"),
+])
+def test_decode_rejects_messages_that_break_the_convention(change, exc, reason):
+    m = _with(encode(PENDULUM, 0.25, [1.0, 2.0, 3.0]), **change)
+    with pytest.raises(exc) as info:
+        decode(m, PENDULUM)
+    assert info.value.reason == reason and reason in convert.REJECT_REASONS
+    assert isinstance(info.value, MessageRejected) and isinstance(info.value, SplineMsgsError)
+
+
+def test_decode_rejects_two_dimensions():
+    m = encode(PENDULUM, 0.0, [1.0, 2.0, 3.0])
+    m.layout.dim.append(msg.MultiArrayDimension("extra", 1, 1))
+    with pytest.raises(MalformedLayout):
+        decode(m, PENDULUM)
+
+
+def test_nonfinite_rejection_names_the_element():
+    with pytest.raises(NonFinite, match=r"x\.theta_dot\[rad/s\]"):
+        decode(encode(PENDULUM, 0.0, [0.0, math.nan, 0.0]), PENDULUM)
+
+
+@pytest.mark.parametrize("names, units, argument", [
+    (("a", "b"), ("m",), "names"), (("t",), ("s",), "names"), (("a", "a"), ("m", "m"), "names"),
+    (("1a",), ("m",), "names"), (("a,b",), ("m",), "names"), (("a",), ("m]",), "units"),
+    (("a",), ("m s",), "units"),
+])
+def test_signal_layout_validates_at_construction(names, units, argument):
+    with pytest.raises(ValueError, match=argument):
+        SignalLayout(names, units)
+
+
+@pytest.mark.parametrize("label", ["x[m]", "t[s],x", "t[s],x[m],x[m]", "t[s],[m]", "t[ms],x[m]", "t[s],x[m]y"])
+def test_signal_layout_parse_rejects_malformed_labels(label):
+    with pytest.raises(MalformedLayout):
+        SignalLayout.parse(label)
+
+
+def test_encode_checks_the_number_of_values():
+    with pytest.raises(ValueError, match="values"):
+        encode(PENDULUM, 0.0, [1.0, 2.0])
+
+
+def test_topic_table_gives_each_topic_one_type_and_profile():
+    assert set(topics.TOPICS) == {"/plant/state", "/reference", "/controller/command", "/clock",
+                                  "/plant/diagnostics", "/controller/diagnostics", "/reference/diagnostics"}
+    for name, spec in topics.TOPICS.items():
+        assert spec.name == name and spec.dds_topic_name == "rt" + name
+        assert spec.msg_type_name in msg.TYPE_NAMES
+        assert msg.ros_type_name(spec.msg_type) == spec.msg_type_name
+        expected = (topics.CLOCK if name == "/clock" else topics.DIAGNOSTICS if name.endswith("diagnostics")
+                    else topics.DEFAULT)
+        assert spec.qos is expected
+    assert topics.DEFAULT == topics.QosProfile("reliable", "volatile", "keep_last", 10)
+    assert topics.DIAGNOSTICS == topics.QosProfile("reliable", "transient_local", "keep_last", 1)
+
+
+@pytest.mark.parametrize("kwargs, field_name", [
+    ({"reliability": "sometimes"}, "reliability"), ({"durability": "forever"}, "durability"),
+    ({"history": "keep_some"}, "history"), ({"depth": 0}, "depth"),
+])
+def test_qos_profile_validates_each_field(kwargs, field_name):
+    with pytest.raises(ValueError, match=field_name):
+        topics.QosProfile(**kwargs)

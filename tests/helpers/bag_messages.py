@@ -40,7 +40,8 @@ def _time(t_ns: int):  # noqa: ANN202
 
 def _array(label: str, values: list[float]):  # noqa: ANN202
     types = STORE.types
-    dim = types["std_msgs/msg/MultiArrayDimension"](label=label, size=len(values), stride=len(values))
+    n = len(values)
+    dim = types["std_msgs/msg/MultiArrayDimension"](label=label, size=n, stride=n)
     layout = types["std_msgs/msg/MultiArrayLayout"](dim=[dim], data_offset=0)
     import numpy as np
 

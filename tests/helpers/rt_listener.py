@@ -44,8 +44,11 @@ def main() -> int:
     sub = node.create_subscription(msg_type, topic, on_msg, QosProfile(depth=depth), raw=raw)
     print("READY", flush=True)
     if not sub.wait_for_publishers(1, timeout_sec=30.0):
-        print("NO PUBLISHER", flush=True)
-        return 1
+        stopped = not runtime.ok()  # SIGINT/SIGTERM while waiting: a normal exit
+        if not stopped:
+            print("NO PUBLISHER", flush=True)
+        runtime.shutdown()
+        return 0 if stopped else 1
     print(f"MATCHED pubs={node.count_publishers(topic)}", flush=True)
     runtime.spin(node)
     node.destroy_node()

@@ -30,8 +30,11 @@ def main() -> int:
     pub = node.create_publisher(msg_type, topic, QosProfile(depth=depth))
     print("READY", flush=True)
     if not pub.wait_for_subscriptions(1, timeout_sec=30.0):
-        print("NO SUBSCRIBER", flush=True)
-        return 1
+        stopped = not runtime.ok()  # SIGINT/SIGTERM while waiting: a normal exit
+        if not stopped:
+            print("NO SUBSCRIBER", flush=True)
+        runtime.shutdown()
+        return 0 if stopped else 1
     print(f"MATCHED subs={node.count_subscribers(topic)}", flush=True)
     if sys.stdin.readline().strip() != "go":
         return 1

@@ -294,6 +294,7 @@ def decode(message: Any, layout: SignalLayout) -> tuple[float, np.ndarray]:
                           f"size={dim.size}, stride={dim.stride}")
     arr = np.array(data, dtype=np.float64)
     if not np.isfinite(arr).all():
-        bad = [([TIME_ELEMENT] + list(layout.names))[i] for i in np.flatnonzero(~np.isfinite(arr))]
+        elements = layout._label.split(",")
+        bad = [elements[i] for i in np.flatnonzero(~np.isfinite(arr))]
         raise NonFinite(f"non-finite element(s) {bad}")
     return float(arr[0]), arr[1:]

@@ -29,6 +29,41 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_launch(args: argparse.Namespace) -> int:
+    from .launch import launch
+
+    res = launch(args.scenario, mode=args.mode, duration=args.duration, rate_hz=args.rate,
+                 bag=Path(args.bag) if args.bag else None)
+    print(json.dumps(res, indent=2))
+    ok = res["plant"] is not None and res["recorder"] is not None
+    return 0 if ok or res["interrupted"] else 1
+
+
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    from .analyze import analyze
+
+    m = analyze(args.bag, args.out or Path("out") / (Path(args.bag).name + "_analysis"))
+    print(json.dumps({k: v for k, v in m.items() if k not in ("diagnostics",)}))
+    return 0
+
+
+def _cmd_zero_dynamics(args: argparse.Namespace) -> int:
+    from spline_plant.analysis.slosh_report import write_zero_dynamics_artifacts
+
+    point = [float(v) for v in args.point.split(",")] if args.point else None
+    out = Path(args.out or Path("out") / f"{args.model}_zero_dynamics")
+    report = write_zero_dynamics_artifacts(args.model, out, point=point)
+    print(json.dumps(report, indent=2, default=str))
+    return 0
+
+
+def _cmd_lqr(args: argparse.Namespace) -> int:
+    from spline_controller.design.lqr import lqr_report
+
+    print(json.dumps(lqr_report(args.model), indent=2))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="spline-stack", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -39,6 +74,29 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", metavar="DIR", help="output folder (default out/NAME)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_cmd_simulate)
+    s = sub.add_parser("launch", help="run a scenario as plant/controller/reference processes + recorder")
+    s.add_argument("scenario", metavar="NAME_OR_PATH")
+    s.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime")
+    s.add_argument("--duration", type=float, default=0.0, help="run length [s] (default: the scenario's)")
+    s.add_argument("--rate", type=float, default=0.0, help="realtime rate [Hz] (default: the scenario's)")
+    s.add_argument("--bag", metavar="DIR", help="recording folder (default bags/NAME_MODE_TIME)")
+    s.set_defaults(func=_cmd_launch)
+    s = sub.add_parser("analyze", help="metrics.json and plots from a recording (same fields as simulate)")
+    s.add_argument("bag", metavar="BAG")
+    s.add_argument("--out", metavar="DIR")
+    s.set_defaults(func=_cmd_analyze)
+    from spline_msgs_py.bag.cli import add_bag_commands
+
+    b = sub.add_parser("bag", help="bag tools: info, recover")
+    add_bag_commands(b.add_subparsers(dest="bag_command", required=True))
+    s = sub.add_parser("zero-dynamics", help="relative degree, zero dynamics, Jacobian, eigenvalues, phase portrait")
+    s.add_argument("model")
+    s.add_argument("--point", help="comma-separated state at which to linearise (default: the model's)")
+    s.add_argument("--out", metavar="DIR")
+    s.set_defaults(func=_cmd_zero_dynamics)
+    s = sub.add_parser("lqr", help="LQR gain, closed-loop poles and the Lyapunov matrix P as JSON")
+    s.add_argument("model", nargs="?", default="aircraft_linear")
+    s.set_defaults(func=_cmd_lqr)
     for register in _EXTRA_COMMANDS:
         register(sub)
     return p

@@ -12,12 +12,14 @@ FloatArray = NDArray[np.float64]
 __all__ = ["tracking_metrics"]
 
 
-def _rms(a: FloatArray) -> list[float]:
-    return [float(v) for v in np.sqrt(np.mean(a**2, axis=0))] if a.size else [float("nan")] * a.shape[1]
+def _rms(a: FloatArray) -> list[float | None]:
+    """Per column; ``None`` (JSON null) when there are no samples (e.g. a run shorter than the
+    settle time)."""
+    return [float(v) for v in np.sqrt(np.mean(a**2, axis=0))] if a.shape[0] else [None] * a.shape[1]
 
 
-def _maxabs(a: FloatArray) -> list[float]:
-    return [float(v) for v in np.max(np.abs(a), axis=0)] if a.size else [float("nan")] * a.shape[1]
+def _maxabs(a: FloatArray) -> list[float | None]:
+    return [float(v) for v in np.max(np.abs(a), axis=0)] if a.shape[0] else [None] * a.shape[1]
 
 
 def tracking_metrics(

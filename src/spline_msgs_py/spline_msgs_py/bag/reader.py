@@ -257,7 +257,9 @@ class BagReader:
 def read_messages(
     directory: str | os.PathLike[str], topics: Iterable[str] | None = None
 ) -> Iterator[BagMessage]:
-    """Messages of a bag in log-time order: ``(topic, type_name, log_time_ns, publish_time_ns, data)``.
+    """Messages of a bag in log-time order across split files.
+
+    Each is a :class:`BagMessage` ``(topic, type_name, log_time_ns, publish_time_ns, data)``.
 
     Parameters
     ----------

@@ -344,7 +344,9 @@ class BagWriter:
         if not isinstance(data, (bytes, bytearray, memoryview)):
             raise TypeError(f"data: expected CDR bytes, got {type(data).__name__}")
         log_time_ns = operator.index(log_time_ns)
-        publish_time_ns = log_time_ns if publish_time_ns is None else operator.index(publish_time_ns)
+        publish_time_ns = (
+            log_time_ns if publish_time_ns is None else operator.index(publish_time_ns)
+        )
         if not (0 <= log_time_ns < _U64 and 0 <= publish_time_ns < _U64):
             raise ValueError("log_time_ns/publish_time_ns: must be in [0, 2**64) ns")
         with self._lock:

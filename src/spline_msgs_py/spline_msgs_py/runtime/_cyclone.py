@@ -8,10 +8,10 @@ otherwise, domain ``ROS_DOMAIN_ID``, and a ``ros_discovery_info`` sample per par
 
 One ``DomainParticipant`` per process (the context), as rmw does.  The executor is
 single-threaded: it blocks on a WaitSet of the subscriptions' read conditions and a guard
-condition until shortly before the next timer deadline, then yields the CPU in a short
-loop until the deadline (``time.sleep`` and WaitSet waits overshoot by ~0.1 ms with the
-default timer slack; the executor sets the thread's timer slack to 1 ns and learns the
-remaining wake-up overshoot online, so the spin is typically < 0.1 ms per period).
+condition until shortly before the next timer deadline, then busy-waits until the deadline
+(``time.sleep`` and WaitSet waits overshoot by ~0.1 ms with the default timer slack; the
+executor sets the thread's timer slack to 1 ns and learns the remaining wake-up overshoot
+online, so the busy-wait is typically ~0.1 ms per period).
 """
 
 from __future__ import annotations
@@ -153,7 +153,19 @@ class Context:
             node.destroy_node()
         _delete_entity(self._discovery_writer)
         self._discovery_writer = None
+        # Deleting the participant deletes all its children in C; forget their handles too, so
+        # that garbage-collecting the Python objects later never deletes a reused handle.
+        pref = self.participant._ref
+        owned = []
+        for ref, entity in list(Entity._entities.items()):
+            try:
+                if entity._get_participant(ref) == pref:
+                    owned.append(ref)
+            except Exception:  # noqa: BLE001 - a stale handle: nothing to forget
+                pass
         _delete_entity(self.participant)
+        for ref in owned:
+            Entity._entities.pop(ref, None)
 
     # -- topics
     def topic(self, dds_name: str, idl_cls: type) -> Topic:
@@ -311,6 +323,22 @@ try_shutdown = shutdown
 
 
 # ============================================================================ entities
+def _wait_matched(entity: "Publisher | Subscription", count: int, timeout_sec: float | None) -> bool:
+    """Wait on the entity's match condition (set by the DDS listener), in slices so that a
+    SIGINT/SIGTERM (which only sets the context's flag) ends the wait within 0.1 s."""
+    ctx = entity._node._ctx
+    end = None if timeout_sec is None else time.monotonic() + timeout_sec
+    with entity._cv:
+        while entity._matched < count:
+            if not ctx.ok():
+                return False
+            remaining = 0.1 if end is None else min(0.1, end - time.monotonic())
+            if remaining <= 0:
+                return False
+            entity._cv.wait(remaining)
+        return True
+
+
 class Publisher:
     """A DataWriter on ``rt/<topic>``; create with :meth:`Node.create_publisher`."""
 
@@ -354,9 +382,8 @@ class Publisher:
         return self._matched
 
     def wait_for_subscriptions(self, count: int = 1, timeout_sec: float | None = None) -> bool:
-        """Block until at least ``count`` subscriptions are matched (event-driven, no polling)."""
-        with self._cv:
-            return self._cv.wait_for(lambda: self._matched >= count, timeout_sec)
+        """Block until at least ``count`` subscriptions are matched (event-driven); False on timeout/shutdown."""
+        return _wait_matched(self, count, timeout_sec)
 
     def destroy(self) -> bool:
         return self._node.destroy_publisher(self)
@@ -399,9 +426,8 @@ class Subscription:
         return self._matched
 
     def wait_for_publishers(self, count: int = 1, timeout_sec: float | None = None) -> bool:
-        """Block until at least ``count`` publishers are matched (event-driven)."""
-        with self._cv:
-            return self._cv.wait_for(lambda: self._matched >= count, timeout_sec)
+        """Block until at least ``count`` publishers are matched (event-driven); False on timeout/shutdown."""
+        return _wait_matched(self, count, timeout_sec)
 
     def _dispatch(self) -> int:
         """Take what is available and call the callback once per sample, in order."""

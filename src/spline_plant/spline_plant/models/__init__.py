@@ -43,3 +43,21 @@ __all__ += [
     "AIRCRAFT_A", "AIRCRAFT_B", "AircraftLinear", "AircraftLinearParams", "make_aircraft_linear",
     "JetFlag", "SyntheticJet", "SyntheticJetParams",
 ]
+
+# --- spacecraft with fuel slosh (Ch 3, Sec 5.2) ---
+from .slosh import MODELS as SLOSH_MODELS  # noqa: E402
+from .slosh import (  # noqa: E402
+    SloshGimbal,
+    SloshMIMOFull,
+    SloshMIMOReduced,
+    SloshMode,
+    SloshMultiMass,
+    SloshParams,
+    SloshSISO,
+)
+
+MODELS.update(SLOSH_MODELS)
+__all__ += [
+    "SLOSH_MODELS", "SloshGimbal", "SloshMIMOFull", "SloshMIMOReduced", "SloshMode", "SloshMultiMass",
+    "SloshParams", "SloshSISO",
+]

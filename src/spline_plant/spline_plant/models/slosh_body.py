@@ -163,14 +163,9 @@ class SloshBodyModel(ControlAffinePlant):
         self._i_psid = [off + 4 + 2 * i for i in range(n)]
         acc_rows = ([0] if order == "full" else []) + [self._i_vz, self._i_thd] + self._i_psid
         self._acc_rows = np.array(acc_rows, dtype=int)
-        self._kin_rows = np.array([self._i_th] + self._i_psi, dtype=int)
-        self._kin_src = np.array([self._i_thd] + self._i_psid, dtype=int)
 
         # ----- constants
         md = self.mm.modes
-        self._mi = [x.m for x in md]
-        self._li = [x.l for x in md]
-        self._Ii = [x.I for x in md]
         self._hi = [x.h for x in md]
         self._ei = [x.eps for x in md]
         self._ml = [x.m * x.l for x in md]

@@ -28,6 +28,7 @@ __all__ = [
     "MultiMassParams",
     "CYLINDER_XI",
     "default_modes",
+    "modes_from_dicts",
 ]
 
 

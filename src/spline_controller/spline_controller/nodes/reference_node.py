@@ -1,0 +1,73 @@
+"""Reference generator node: ``ros2 run spline_controller reference_node``.
+
+Publishes ``/reference`` (y_d and the derivatives the controller needs) on the plant's sample
+clock: on each ``/plant/state`` at ``t_k`` it publishes ``r(t_{k+1})`` one sample ahead (and
+``r(t_k)`` if that one was never sent, e.g. at the start), so the reference is normally waiting
+when the next state reaches the controller. Times are exact sample times ``k dt``.
+"""
+from __future__ import annotations
+
+import sys
+
+from spline_msgs_py import runtime, topics
+from spline_plant.nodes.common import (
+    DiagnosticsPublisher, ReadyReporter, Rejections, declare_run_parameters, encode, layouts_for,
+)
+
+from ..builders import build_reference
+
+
+class ReferenceNode(runtime.Node):
+    def __init__(self) -> None:
+        super().__init__("reference")
+        self.cfg = declare_run_parameters(self)
+        scn = self.cfg.scenario
+        self.dt = scn.dt
+        self.reference = build_reference(scn)
+        self.layouts = layouts_for(scn.build_plant(), self.reference.order)
+        self.rejects = Rejections(self)
+        self.last_k = -1
+        self.published = 0
+        self.pub = self.create_publisher(topics.REFERENCE.msg_type, topics.REFERENCE.name, topics.REFERENCE.qos)
+        self.diag = DiagnosticsPublisher(self, topics.REFERENCE_DIAGNOSTICS)
+        self.create_subscription(topics.PLANT_STATE.msg_type, topics.PLANT_STATE.name, self.on_state,
+                                 topics.PLANT_STATE.qos)
+        self.create_timer(1.0, self.publish_diagnostics)
+        need = int(self.declare_parameter("ready_subscribers", 0,
+                                          "report READY once /reference has this many subscribers").value)
+        self.ready = ReadyReporter(self, lambda: self.pub.get_subscription_count() >= need)
+
+    def send(self, k: int) -> None:
+        t = k * self.dt
+        self.pub.publish(encode(self.layouts.reference, t, self.reference.evaluate(t).ravel()))
+        self.published += 1
+        self.last_k = k
+
+    def on_state(self, msg) -> None:
+        got = self.rejects.decode(topics.PLANT_STATE.name, msg, self.layouts.state)
+        if got is None:
+            return
+        k = int(round(got[0] / self.dt))
+        if k > self.last_k:
+            self.send(k)
+        if k + 1 > self.last_k:
+            self.send(k + 1)
+
+    def publish_diagnostics(self) -> None:
+        c = {"references_published": self.published, "rejected_total": self.rejects.total}
+        c.update(self.rejects.counts)
+        self.diag.publish(max(self.last_k, 0) * self.dt, c)
+
+    def destroy_node(self) -> None:
+        try:
+            self.publish_diagnostics()
+        finally:
+            super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    return runtime.run(ReferenceNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""ROS 2 nodes of spline_plant (thin: parameters -> core -> messages)."""

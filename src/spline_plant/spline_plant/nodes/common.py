@@ -1,0 +1,144 @@
+"""Shared node glue: scenario parameters, signal layouts, rejection counting, diagnostics.
+
+Used by the plant, controller, reference and recorder nodes. Only this glue and the node files
+import the runtime; the numerics stay ROS-free.
+"""
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from spline_msgs_py import topics
+from spline_msgs_py.convert import MessageRejected, SignalLayout, decode, encode
+
+from ..engine import ControlAffinePlant
+from ..scenario import Scenario, ScenarioError, load_scenario
+
+__all__ = ["ReadyReporter", "NodeConfig", "declare_run_parameters", "Layouts", "layouts_for", "Rejections",
+           "DiagnosticsPublisher", "decode", "encode"]
+
+MODES = ("realtime", "lockstep")
+
+
+@dataclasses.dataclass(frozen=True)
+class NodeConfig:
+    """What every node of a run reads from its parameters (frozen after start-up)."""
+
+    scenario: Scenario
+    mode: str
+    duration: float
+    rate_hz: float
+    command_timeout: float
+
+
+def declare_run_parameters(node: Any) -> NodeConfig:
+    """Declare and read ``scenario``, ``mode``, ``duration``, ``rate_hz``, ``command_timeout``."""
+    name = node.declare_parameter(
+        "scenario", "intro_spline_adaptive",
+        "scenario name (see `spline-stack scenarios`) or path to a scenario YAML", read_only=True).value
+    mode = node.declare_parameter("mode", "lockstep", "realtime (fixed rate) or lockstep (simulated time)",
+                                  read_only=True).value
+    duration = float(node.declare_parameter("duration", 0.0, "run length [s]; 0 = the scenario's", read_only=True).value)
+    rate = float(node.declare_parameter("rate_hz", 0.0, "realtime loop rate [Hz]; 0 = the scenario's", read_only=True).value)
+    timeout = float(node.declare_parameter(
+        "command_timeout", 0.0, "age [s] after which the plant applies the safe command; 0 = 20 periods",
+        read_only=True).value)
+    if mode not in MODES:
+        raise ValueError(f"mode: must be one of {MODES}, got {mode!r}")
+    try:
+        scn = load_scenario(str(name))
+    except ScenarioError as exc:
+        raise ValueError(f"scenario: {exc}") from None
+    if duration < 0 or rate < 0 or timeout < 0:
+        raise ValueError("duration, rate_hz, command_timeout: must be >= 0")
+    duration = duration or scn.duration
+    if abs(round(duration / scn.dt) * scn.dt - duration) > 1e-9 * max(1.0, duration):
+        raise ValueError(f"duration: must be a multiple of the scenario's dt={scn.dt}")
+    rate = rate or scn.rate_hz
+    return NodeConfig(scn, mode, duration, rate, timeout or 20.0 / rate)
+
+
+@dataclasses.dataclass(frozen=True)
+class Layouts:
+    state: SignalLayout
+    reference: SignalLayout
+    command: SignalLayout
+    n_states: int
+    n_outputs: int
+    order: int
+
+
+def layouts_for(plant: ControlAffinePlant, order: int) -> Layouts:
+    """Element names and units of the three signal topics for ``plant`` and a reference of
+    ``order`` derivatives: ``x.<state>`` then ``y.<output>``; ``r.<output>``, ``r.<output>_d1``...;
+    ``u.<input>``."""
+    st = [(f"x.{n}", u) for n, u in zip(plant.states.names, plant.states.units)]
+    st += [(f"y.{n}", u) for n, u in zip(plant.outputs.names, plant.outputs.units)]
+    ref = []
+    for n, u in zip(plant.outputs.names, plant.outputs.units):
+        for m in range(order + 1):
+            unit = u if m == 0 else (f"{u}/s" if m == 1 else f"{u}/s^{m}")
+            ref.append((f"r.{n}" if m == 0 else f"r.{n}_d{m}", unit))
+    cmd = [(f"u.{n}", u) for n, u in zip(plant.inputs.names, plant.inputs.units)]
+    return Layouts(SignalLayout.from_pairs(st), SignalLayout.from_pairs(ref), SignalLayout.from_pairs(cmd),
+                   plant.n_states, plant.n_outputs, order)
+
+
+class Rejections:
+    """Counts rejected messages per topic and reason; logs at most once a second per topic."""
+
+    def __init__(self, node: Any) -> None:
+        self.node = node
+        self.counts: dict[str, int] = {}
+
+    def __call__(self, topic: str, exc: Exception) -> None:
+        reason = getattr(exc, "reason", type(exc).__name__)
+        key = f"rejected{topic.replace('/', '_')}_{reason}"
+        self.counts[key] = self.counts.get(key, 0) + 1
+        self.node.get_logger().warn(f"rejected message on {topic}: {exc} (total {self.total})",
+                                    throttle_duration_sec=1.0)
+
+    @property
+    def total(self) -> int:
+        return sum(self.counts.values())
+
+    def decode(self, topic: str, msg: Any, layout: SignalLayout) -> tuple[float, np.ndarray] | None:
+        try:
+            return decode(msg, layout)
+        except MessageRejected as exc:
+            self(topic, exc)
+        except Exception as exc:  # malformed beyond the convention (wrong type, missing fields)
+            self(topic, exc)
+        return None
+
+
+class DiagnosticsPublisher:
+    """Publishes a node's counters as a latched Float64MultiArray (``t[s]`` then counters)."""
+
+    def __init__(self, node: Any, spec: topics.TopicSpec) -> None:
+        self.pub = node.create_publisher(spec.msg_type, spec.name, spec.qos)
+        self._layout: SignalLayout | None = None
+
+    def publish(self, t: float, counters: Mapping[str, float]) -> None:
+        keys = sorted(counters)
+        if self._layout is None or self._layout.names[1:] != tuple(f"diag.{k}" for k in keys):
+            self._layout = SignalLayout.from_pairs([(f"diag.{k}", "1") for k in keys])
+        self.pub.publish(encode(self._layout, t, [float(counters[k]) for k in keys]))
+
+
+class ReadyReporter:
+    """Prints ``READY <node>`` on stdout once ``condition()`` holds (the launcher starts the next
+    process on it), polling at 50 Hz; the condition is about matched endpoints (events)."""
+
+    def __init__(self, node: Any, condition: Any) -> None:
+        self.node, self.condition, self.ready = node, condition, False
+        self.timer = node.create_timer(0.02, self._check)
+
+    def _check(self) -> None:
+        if not self.ready and self.condition():
+            self.ready = True
+            print(f"READY {self.node.get_name()}", flush=True)
+            self.timer.cancel()

@@ -1,0 +1,140 @@
+"""Plant simulator node: ``ros2 run spline_plant plant_node --ros-args -p scenario:=NAME``.
+
+Publishes ``/plant/state`` (x and y at t = k dt) and ``/clock``, applies the latest
+``/controller/command`` with zero-order hold (see :mod:`spline_plant.stepper` for the late-command
+and safe-command rules), publishes its counters on ``/plant/diagnostics``, and exits when the run
+is over.
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+from spline_msgs_py import runtime, topics
+from spline_msgs_py.msg import Clock, Time
+
+from ..stepper import LATE, SAFE, PlantStepper, StepperConfig
+from .common import DiagnosticsPublisher, Rejections, declare_run_parameters, encode, layouts_for
+
+
+class PlantNode(runtime.Node):
+    def __init__(self) -> None:
+        super().__init__("plant")
+        self.cfg = declare_run_parameters(self)
+        scn = self.cfg.scenario
+        self.wait_subs = int(self.declare_parameter(
+            "wait_for_subscribers", 1, "start once /plant/state has this many subscribers", read_only=True).value)
+        self.startup_timeout = float(self.declare_parameter(
+            "startup_timeout", 30.0, "give up waiting for subscribers after this [s]", read_only=True).value)
+        safe = self.declare_parameter("safe_command", [0.0], "command applied after command_timeout "
+                                      "(one value per input, or [0.0] for all zeros)", read_only=True).value
+        plant = scn.build_plant()
+        safe = list(safe) if len(safe) == plant.n_inputs else [float(safe[0])] * plant.n_inputs
+        self.stepper = PlantStepper(plant, scn.x0(plant), StepperConfig(
+            scn.dt, scn.substeps, self.cfg.duration, self.cfg.command_timeout, tuple(safe)))
+        order = int(scn.raw.get("reference", {}).get("order", 2))
+        self.layouts = layouts_for(plant, order)
+        self.rejects = Rejections(self)
+        self.state_pub = self.create_publisher(topics.PLANT_STATE.msg_type, topics.PLANT_STATE.name, topics.PLANT_STATE.qos)
+        self.clock_pub = self.create_publisher(Clock, topics.CLOCK_TOPIC.name, topics.CLOCK_TOPIC.qos)
+        self.diag = DiagnosticsPublisher(self, topics.PLANT_DIAGNOSTICS)
+        self.cmd_sub = self.create_subscription(topics.CONTROLLER_COMMAND.msg_type, topics.CONTROLLER_COMMAND.name,
+                                                self.on_command, topics.CONTROLLER_COMMAND.qos)
+        self.published = 0
+        self.retransmits = 0
+        self.max_retries = int(self.declare_parameter(
+            "lockstep_retries", 5, "lockstep: resend x_k this many times (one per timeout) before "
+            "applying the safe command", read_only=True).value)
+        self._retries = 0
+        self.started = False
+        period = 1.0 / self.cfg.rate_hz if self.cfg.mode == "realtime" else 0.05
+        self.timer = self.create_timer(period, self.on_timer)
+        self._wait_started = time.monotonic()
+        self._last_progress = time.monotonic()
+
+    # -- helpers ---------------------------------------------------------------------------------
+    def publish_sample(self) -> None:
+        st = self.stepper
+        t = st.t
+        sec = int(st.k * round(st.cfg.dt * 1e9) // 1_000_000_000)
+        nsec = int(st.k * round(st.cfg.dt * 1e9) % 1_000_000_000)
+        self.clock_pub.publish(Clock(clock=Time(sec=sec, nanosec=nsec)))
+        values = list(st.x) + list(st.output())
+        self.state_pub.publish(encode(self.layouts.state, t, values))
+        self.published += 1
+        self._last_progress = time.monotonic()
+
+    def counters(self) -> dict[str, float]:
+        c = dict(self.stepper.counters)
+        c["states_published"] = self.published
+        c["state_retransmits"] = self.retransmits
+        c["timer_missed"] = getattr(self.timer, "missed", 0)
+        c["rejected_total"] = self.rejects.total
+        c.update(self.rejects.counts)
+        return c
+
+    def finish(self) -> None:
+        self.diag.publish(self.stepper.t, self.counters())
+        print(json.dumps({"plant_done": self.counters()}), flush=True)
+        self.timer.cancel()
+        runtime.try_shutdown()
+
+    def try_start(self) -> bool:
+        if self.started:
+            return True
+        if self.state_pub.get_subscription_count() < self.wait_subs:
+            if time.monotonic() - self._wait_started > self.startup_timeout:
+                self.get_logger().error(f"no subscribers on {topics.PLANT_STATE.name} after {self.startup_timeout} s")
+                self.finish()
+            return False
+        self.started = True
+        self.publish_sample()  # x_0 at t_0
+        return True
+
+    def step_and_publish(self) -> None:
+        self._retries = 0
+        status = self.stepper.advance()
+        if status in (LATE, SAFE):
+            self.get_logger().warn(f"t={self.stepper.t:.3f}: command {status} "
+                                   f"(misses {self.stepper.counters['deadline_misses']})", throttle_duration_sec=1.0)
+        if self.stepper.done:
+            self.publish_sample()
+            self.finish()
+            return
+        self.publish_sample()
+        if self.stepper.k % 1000 == 0:
+            self.diag.publish(self.stepper.t, self.counters())
+
+    # -- callbacks ------------------------------------------------------------------------------
+    def on_command(self, msg) -> None:
+        got = self.rejects.decode(topics.CONTROLLER_COMMAND.name, msg, self.layouts.command)
+        if got is None:
+            return
+        t, u = got
+        self.stepper.command(t, u)
+        if self.cfg.mode == "lockstep" and self.started and not self.stepper.done and self.stepper.has_current_command():
+            self.step_and_publish()
+
+    def on_timer(self) -> None:
+        if not self.try_start() or self.stepper.done:
+            return
+        if self.cfg.mode == "realtime":
+            self.step_and_publish()
+        elif time.monotonic() - self._last_progress > max(self.cfg.command_timeout, 1.0):
+            # lockstep: no command within the timeout (wall clock): resend x_k a few times (the
+            # controller answers a repeated t_k with its cached command), then apply the safe rule
+            if self._retries < self.max_retries:
+                self._retries += 1
+                self.retransmits += 1
+                self.publish_sample()
+            else:
+                self.step_and_publish()
+
+
+def main(args: list[str] | None = None) -> int:
+    return runtime.run(PlantNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

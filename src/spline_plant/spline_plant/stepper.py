@@ -1,0 +1,137 @@
+"""Sample-by-sample plant stepping for the plant node (pure; no ROS).
+
+Sample ``k`` is at ``t_k = k * dt`` (an integer ``k``, so every node computes the same float).
+The plant publishes ``x_k``; the controller answers with a command tagged ``t_k``. Advancing from
+``k`` to ``k + 1`` integrates over ``[t_k, t_{k+1}]`` with one command held (zero-order hold):
+
+- the command tagged ``t_k`` if it has arrived ("on time");
+- otherwise the latest earlier command, if it is at most ``command_timeout`` old: a **deadline
+  miss** (counted);
+- otherwise the **safe command** (default zeros: no actuation), counted as a safe step, until a
+  controller answers again.
+
+In realtime mode the node advances on a fixed-rate timer, so a command has one period to arrive.
+In lockstep mode it advances as soon as the command for ``t_k`` arrives, which reproduces the
+in-process :func:`spline_plant.engine.simulate` exactly.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .engine import ControlAffinePlant
+
+FloatArray = NDArray[np.float64]
+
+__all__ = ["StepperConfig", "PlantStepper", "ON_TIME", "LATE", "SAFE"]
+
+ON_TIME, LATE, SAFE = "on_time", "late", "safe"
+
+
+@dataclasses.dataclass(frozen=True)
+class StepperConfig:
+    """Timing of the plant node.
+
+    dt : control period [s]; substeps : RK4 steps per period; duration : run length [s];
+    command_timeout : age [s of sample time] after which the safe command is applied;
+    safe_command : shape (n_inputs,), applied when no recent command exists.
+    """
+
+    dt: float
+    substeps: int
+    duration: float
+    command_timeout: float
+    safe_command: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.dt) and self.dt > 0):
+            raise ValueError(f"dt: must be finite and > 0, got {self.dt}")
+        if self.substeps < 1:
+            raise ValueError(f"substeps: must be >= 1, got {self.substeps}")
+        if not (math.isfinite(self.duration) and self.duration > 0):
+            raise ValueError(f"duration: must be finite and > 0, got {self.duration}")
+        if not (math.isfinite(self.command_timeout) and self.command_timeout >= 0):
+            raise ValueError(f"command_timeout: must be finite and >= 0, got {self.command_timeout}")
+        if not all(math.isfinite(v) for v in self.safe_command):
+            raise ValueError("safe_command: must be finite")
+
+    @property
+    def n_steps(self) -> int:
+        return int(round(self.duration / self.dt))
+
+
+class PlantStepper:
+    """Holds ``x_k``, the latest command and the counters of one plant run."""
+
+    def __init__(self, plant: ControlAffinePlant, x0: ArrayLike, config: StepperConfig) -> None:
+        self.plant = plant
+        self.cfg = config
+        self.x = np.asarray(x0, dtype=float).copy()
+        if self.x.shape != (plant.n_states,):
+            raise ValueError(f"x0: expected shape ({plant.n_states},), got {self.x.shape}")
+        if len(config.safe_command) != plant.n_inputs:
+            raise ValueError(f"safe_command: expected {plant.n_inputs} values, got {len(config.safe_command)}")
+        self.safe = np.array(config.safe_command, dtype=float)
+        self.k = 0
+        self._cmd_t = -math.inf
+        self._cmd_u = self.safe.copy()
+        self.counters = {"steps": 0, "commands_accepted": 0, "commands_stale": 0, "commands_future": 0,
+                         "deadline_misses": 0, "safe_steps": 0}
+        self.last_status = ON_TIME
+
+    @property
+    def t(self) -> float:
+        """Current sample time ``k * dt`` [s]."""
+        return self.k * self.cfg.dt
+
+    @property
+    def done(self) -> bool:
+        return self.k >= self.cfg.n_steps
+
+    def output(self) -> FloatArray:
+        return self.plant.output(self.x)
+
+    def command(self, t_cmd: float, u: FloatArray) -> bool:
+        """Offer a command tagged ``t_cmd``. Accepted if it is not older than the latest one and
+        not from the future (``t_cmd <= t_k``)."""
+        if t_cmd > self.t:
+            self.counters["commands_future"] += 1
+            return False
+        if t_cmd < self._cmd_t:
+            self.counters["commands_stale"] += 1
+            return False
+        self._cmd_t, self._cmd_u = t_cmd, np.asarray(u, dtype=float)
+        self.counters["commands_accepted"] += 1
+        return True
+
+    def has_current_command(self) -> bool:
+        """Has the command for ``t_k`` arrived?"""
+        return self._cmd_t == self.t
+
+    def select(self) -> tuple[FloatArray, str]:
+        """The command to hold over ``[t_k, t_{k+1}]`` and its status (on_time/late/safe)."""
+        t = self.t
+        if self._cmd_t == t:
+            return self._cmd_u, ON_TIME
+        if t - self._cmd_t <= self.cfg.command_timeout:
+            return self._cmd_u, LATE
+        return self.safe, SAFE
+
+    def advance(self) -> str:
+        """Integrate to ``t_{k+1}``; returns the status of the command that was held."""
+        u, status = self.select()
+        if status == LATE:
+            self.counters["deadline_misses"] += 1
+        elif status == SAFE:
+            self.counters["safe_steps"] += 1
+            self.counters["deadline_misses"] += 1
+        h = self.cfg.dt / self.cfg.substeps
+        self.x = self.plant.step(self.t, self.x, u, h, self.cfg.substeps)
+        self.k += 1
+        self.counters["steps"] += 1
+        self.last_status = status
+        self.applied = u
+        return status

@@ -1,0 +1,153 @@
+"""Offline analysis of a recording: the same ``metrics.json`` and plots as ``simulate``.
+
+Everything comes from the bag itself: element names and units from each message's layout label,
+the scenario (settle time, dt) from the bag's run metadata, and the counters from the last
+diagnostics message of each node.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from spline_msgs_py.bag import read_messages, summary
+from spline_msgs_py.convert import SignalLayout
+from spline_msgs_py.msg import deserialize
+
+from . import plots
+from .metrics import tracking_metrics
+
+__all__ = ["Recording", "load_recording", "analyze"]
+
+
+@dataclass
+class Signal:
+    """One signal topic: sample times, values, layout (names/units), receive times [ns]."""
+
+    t: np.ndarray
+    values: np.ndarray
+    layout: SignalLayout
+    log_time_ns: np.ndarray
+
+    def column(self, name: str) -> np.ndarray:
+        return self.values[:, self.layout.names.index(name)]
+
+    def select(self, prefix: str) -> tuple[np.ndarray, list[str], list[str]]:
+        idx = [i for i, n in enumerate(self.layout.names) if n.startswith(prefix)]
+        return (self.values[:, idx], [self.layout.names[i][len(prefix):] for i in idx],
+                [self.layout.units[i] for i in idx])
+
+
+@dataclass
+class Recording:
+    signals: dict[str, Signal]
+    diagnostics: dict[str, dict[str, float]]
+    counts: dict[str, int]
+    metadata: dict[str, Any]
+
+
+def _signal(directory: Path, topic: str) -> Signal | None:
+    rows, times, label = [], [], None
+    for m in read_messages(directory, [topic]):
+        msg = deserialize(m.data, m.type_name)
+        lab = msg.layout.dim[0].label if msg.layout.dim else ""
+        if label is None:
+            label = lab
+        if lab != label:
+            continue  # a foreign or malformed message: analysis keeps the run's own layout
+        rows.append(list(msg.data))
+        times.append(m.log_time_ns)
+    if label is None:
+        return None
+    layout = SignalLayout.parse(label)
+    A = np.array(rows, dtype=float).reshape(len(rows), -1)
+    return Signal(A[:, 0], A[:, 1:], layout, np.array(times, dtype=np.int64))
+
+
+def _last_diagnostics(directory: Path, topic: str) -> dict[str, float]:
+    last = None
+    for m in read_messages(directory, [topic]):
+        last = deserialize(m.data, m.type_name)
+    if last is None:
+        return {}
+    layout = SignalLayout.parse(last.layout.dim[0].label)
+    return {n.removeprefix("diag."): float(v) for n, v in zip(layout.names, list(last.data)[1:])}
+
+
+def load_recording(directory: str | Path) -> Recording:
+    directory = Path(directory)
+    s = summary(directory)
+    signals = {t: sig for t in ("/plant/state", "/reference", "/controller/command")
+               if (sig := _signal(directory, t)) is not None}
+    diags = {t: _last_diagnostics(directory, t)
+             for t in ("/plant/diagnostics", "/controller/diagnostics", "/reference/diagnostics")}
+    counts = {name: int(info.message_count) for name, info in s.topics.items()} if hasattr(s, "topics") else {}
+    return Recording(signals, diags, counts, dict(getattr(s, "metadata", {}) or {}))
+
+
+def _align(t_ref: np.ndarray, t: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rows of ``v`` at the sample times ``t_ref`` (exact match of sample times; NaN if absent)."""
+    index = {float(tt): i for i, tt in enumerate(t)}
+    out = np.full((len(t_ref), v.shape[1]), np.nan)
+    for j, tt in enumerate(t_ref):
+        i = index.get(float(tt))
+        if i is not None:
+            out[j] = v[i]
+    return out
+
+
+def analyze(directory: str | Path, out: str | Path) -> dict[str, Any]:
+    """Write ``metrics.json`` and plots for the recording in ``directory``."""
+    rec = load_recording(directory)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    st = rec.signals["/plant/state"]
+    x, xnames, xunits = st.select("x.")
+    y, ynames, yunits = st.select("y.")
+    t = st.t
+    ref = rec.signals.get("/reference")
+    cmd = rec.signals.get("/controller/command")
+    p = len(ynames)
+    yd = np.full_like(y, np.nan)
+    if ref is not None:
+        r_all = _align(t, ref.t, ref.values)
+        yd = r_all[:, [ref.layout.names.index(f"r.{n}") for n in ynames]]
+    if cmd is not None:
+        u, unames, uunits = cmd.select("u.")
+        u = _align(t, cmd.t, u)
+    else:
+        u, unames, uunits = np.zeros((len(t), 0)), [], []
+    ok = np.all(np.isfinite(yd), axis=1) & np.all(np.isfinite(u), axis=1)
+    meta = rec.metadata
+    settle = float(meta.get("settle_time", 0.0))
+    m = tracking_metrics(t[ok], (y - yd)[ok], u[ok], settle, output_names=ynames, input_names=unames,
+                         states=x[ok], state_names=xnames)
+    m["scenario"] = meta.get("scenario")
+    m["mode"] = meta.get("mode")
+    m["samples_with_command_and_reference"] = int(ok.sum())
+    m["message_counts"] = rec.counts
+    plant_diag = rec.diagnostics.get("/plant/diagnostics", {})
+    m["deadline_misses"] = int(plant_diag.get("deadline_misses", 0))
+    m["safe_steps"] = int(plant_diag.get("safe_steps", 0))
+    m["diagnostics"] = rec.diagnostics
+    if len(st.log_time_ns) > 1:
+        period = np.diff(st.log_time_ns) / 1e9
+        m["state_period_s"] = {"median": float(np.median(period)), "p99": float(np.percentile(period, 99)),
+                               "max": float(period.max())}
+    if cmd is not None and len(cmd.t):
+        # state-to-command latency: receive time of the command minus receive time of its state
+        st_time = {float(tt): ln for tt, ln in zip(st.t, st.log_time_ns)}
+        lat = [(ln - st_time[float(tt)]) / 1e9 for tt, ln in zip(cmd.t, cmd.log_time_ns) if float(tt) in st_time]
+        if lat:
+            m["state_to_command_latency_s"] = {"p50": float(np.percentile(lat, 50)),
+                                               "p99": float(np.percentile(lat, 99)), "max": float(np.max(lat))}
+    (out / "metrics.json").write_text(json.dumps(m, indent=2) + "\n")
+    name = f"{m['scenario']} (recorded, {m['mode']})"
+    plots.plot_tracking(out / "tracking.png", t, y, yd, ynames, yunits, name)
+    if u.shape[1]:
+        plots.plot_inputs(out / "inputs.png", t, u, unames, uunits, f"{name}: inputs")
+    plots.plot_states(out / "states.png", t, x, xnames, xunits, f"{name}: states")
+    return m

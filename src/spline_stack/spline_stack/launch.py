@@ -1,0 +1,179 @@
+"""``spline-stack launch``: the three nodes as separate processes plus the recorder.
+
+Start order, each step gated on an event rather than a delay:
+
+1. recorder (prints ``READY recorder`` once its subscriptions exist);
+2. reference and controller (``READY`` once their publishers see the recorder and, for the
+   controller, the reference publisher);
+3. plant, which publishes ``x_0`` only when ``/plant/state`` has three subscribers (controller,
+   reference, recorder).
+
+The plant exits at the end of the run; the launcher then stops the controller and reference
+(SIGINT), and the recorder last, which finalises the bag. SIGINT to the launcher does the same
+at once. A ROS 2 machine can use ``launch/stack.launch.py`` instead (``ros2 bag record -s mcap``).
+"""
+from __future__ import annotations
+
+import json
+import os
+import queue
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["LaunchError", "NodeProcess", "launch", "node_command"]
+
+NODE_MODULES = {
+    "plant": "spline_plant.nodes.plant_node",
+    "controller": "spline_controller.nodes.controller_node",
+    "reference": "spline_controller.nodes.reference_node",
+    "recorder": "spline_stack.nodes.recorder_node",
+}
+
+
+class LaunchError(RuntimeError):
+    pass
+
+
+def node_command(name: str, params: dict[str, object]) -> list[str]:
+    """``python -m <module> --ros-args -p k:=v ...`` for one node."""
+    cmd = [sys.executable, "-m", NODE_MODULES[name], "--ros-args"]
+    for k, v in params.items():
+        cmd += ["-p", f"{k}:={json.dumps(v) if not isinstance(v, str) else v}"]
+    return cmd
+
+
+@dataclass
+class NodeProcess:
+    """A node process whose stdout lines are collected by a thread (for READY and results)."""
+
+    name: str
+    proc: subprocess.Popen
+    lines: "queue.Queue[str]" = field(default_factory=queue.Queue)
+    output: list[str] = field(default_factory=list)
+
+    @classmethod
+    def start(cls, name: str, params: dict[str, object], env: dict[str, str], log_dir: Path | None) -> "NodeProcess":
+        stderr = open(log_dir / f"{name}.log", "w") if log_dir else subprocess.DEVNULL  # noqa: SIM115
+        proc = subprocess.Popen(node_command(name, params), stdout=subprocess.PIPE, stderr=stderr, text=True,
+                                env=env, start_new_session=True)
+        np_ = cls(name, proc)
+        threading.Thread(target=np_._pump, daemon=True).start()
+        return np_
+
+    def _pump(self) -> None:
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            self.output.append(line.rstrip("\n"))
+            self.lines.put(line)
+
+    def wait_line(self, prefix: str, timeout: float) -> str:
+        deadline = time.monotonic() + timeout
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise LaunchError(f"{self.name}: no '{prefix}' within {timeout} s")
+            try:
+                line = self.lines.get(timeout=min(left, 0.2))
+            except queue.Empty:
+                if self.proc.poll() is not None:
+                    raise LaunchError(f"{self.name} exited with {self.proc.returncode} before '{prefix}'") from None
+                continue
+            if line.startswith(prefix):
+                return line
+
+    def stop(self, timeout: float = 10.0) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        return self.proc.returncode
+
+    def result(self, key: str) -> dict | None:
+        for line in reversed(self.output):
+            if line.startswith("{") and key in line:
+                try:
+                    return json.loads(line)[key]
+                except (json.JSONDecodeError, KeyError):
+                    return None
+        return None
+
+
+def launch(
+    scenario: str, *, mode: str = "realtime", duration: float = 0.0, bag: Path | None = None,
+    rate_hz: float = 0.0, log_dir: Path | None = None, startup_timeout: float = 60.0,
+    extra_params: dict[str, dict[str, object]] | None = None, on_started=None,
+) -> dict:
+    """Run one scenario as four processes; return the plant's and recorder's final counters.
+
+    ``on_started(procs)`` (tests) is called once the plant is running.
+    """
+    from spline_plant.scenario import load_scenario, scenario_path
+
+    scn = load_scenario(scenario)
+    path = str(scenario_path(scenario).resolve())
+    if bag is None:
+        bag = Path("bags") / f"{scn.name}_{mode}_{time.strftime('%Y%m%d_%H%M%S')}"
+    bag = Path(bag)
+    if bag.exists():
+        raise LaunchError(f"bag: {bag} already exists")
+    if log_dir is None:
+        log_dir = bag.parent / f".{bag.name}.logs"
+    log_dir.mkdir(parents=True, exist_ok=True)
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    common = {"scenario": path, "mode": mode, "duration": float(duration), "rate_hz": float(rate_hz)}
+    extra = extra_params or {}
+    procs: list[NodeProcess] = []
+    interrupted = False
+
+    def start(name: str, params: dict[str, object]) -> NodeProcess:
+        p = NodeProcess.start(name, {**common, **params, **extra.get(name, {})}, env, log_dir)
+        procs.append(p)
+        return p
+
+    old = signal.getsignal(signal.SIGINT)
+
+    def on_sigint(signum, frame):  # noqa: ANN001
+        nonlocal interrupted
+        interrupted = True
+
+    signal.signal(signal.SIGINT, on_sigint)
+    try:
+        rec = start("recorder", {"bag": str(bag)})
+        rec.wait_line("READY", startup_timeout)
+        ref = start("reference", {"ready_subscribers": 1})
+        ctl = start("controller", {"ready_command_subscribers": 1, "ready_reference_publishers": 1})
+        ref.wait_line("READY", startup_timeout)
+        ctl.wait_line("READY", startup_timeout)
+        plant = start("plant", {"wait_for_subscribers": 3, "startup_timeout": startup_timeout})
+        if on_started is not None:
+            on_started(procs)
+        while plant.proc.poll() is None and not interrupted:
+            try:
+                plant.proc.wait(0.1)
+            except subprocess.TimeoutExpired:
+                pass
+    finally:
+        signal.signal(signal.SIGINT, old)
+        for p in reversed(procs):  # plant, controller, reference, then the recorder last
+            p.stop()
+    result = {
+        "bag": str(bag), "mode": mode, "scenario": scn.name, "interrupted": interrupted,
+        "plant": procs[-1].result("plant_done") if len(procs) == 4 else None,
+        "recorder": procs[0].result("recorder_done") if procs else None,
+        "returncodes": {p.name: p.proc.returncode for p in procs},
+        "logs": str(log_dir),
+    }
+    return result
+
+
+def main_args(args: Sequence[str] | None = None) -> None:  # pragma: no cover - convenience
+    raise SystemExit("use `spline-stack launch`")

@@ -1,0 +1,1 @@
+"""Nodes of spline_stack: the recorder."""

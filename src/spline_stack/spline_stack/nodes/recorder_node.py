@@ -1,0 +1,85 @@
+"""Recorder node: every topic of the stack into an MCAP bag in rosbag2's layout.
+
+``ros2 run spline_stack recorder_node --ros-args -p bag:=bags/run1 -p scenario:=NAME``. On a ROS 2
+machine ``ros2 bag record -s mcap`` does the same job (the launch file uses it); this node is the
+embedded default. The bag survives a kill -9 of this process up to the last flush (0.5 s by
+default; ``spline-stack bag recover DIR`` repairs the unfinished file).
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+import yaml
+
+from spline_msgs_py import runtime, topics
+from spline_msgs_py.bag import BagWriter
+from spline_msgs_py.msg import schema_text
+from spline_plant.nodes.common import ReadyReporter, declare_run_parameters, layouts_for
+
+
+class RecorderNode(runtime.Node):
+    def __init__(self) -> None:
+        super().__init__("recorder")
+        cfg = declare_run_parameters(self)
+        bag = str(self.declare_parameter("bag", "", "output folder (must not exist)", read_only=True).value)
+        if not bag:
+            raise ValueError("bag: the output folder parameter is required")
+        split = float(self.declare_parameter("split_seconds", 30.0, "start a new MCAP file every [s]",
+                                             read_only=True).value)
+        flush = float(self.declare_parameter("flush_seconds", 0.5, "hand data to the OS at least every [s]",
+                                             read_only=True).value)
+        scn = cfg.scenario
+        plant = scn.build_plant()
+        order = int(scn.raw.get("reference", {}).get("order", 2))
+        lay = layouts_for(plant, order)
+        meta = {
+            "scenario": scn.name, "mode": cfg.mode, "dt": scn.dt, "duration": cfg.duration,
+            "rate_hz": cfg.rate_hz, "settle_time": scn.settle_time,
+            "layout./plant/state": lay.state.label, "layout./reference": lay.reference.label,
+            "layout./controller/command": lay.command.label,
+            "outputs": json.dumps(list(plant.outputs.names)), "inputs": json.dumps(list(plant.inputs.names)),
+            "scenario_yaml": yaml.safe_dump(scn.raw, sort_keys=False),
+        }
+        self.writer = BagWriter(bag, split_seconds=split, flush_seconds=flush, metadata=meta)
+        self.counts: dict[str, int] = {}
+        for spec in topics.TOPICS.values():
+            q = spec.qos
+            self.writer.add_topic(spec.name, spec.msg_type_name, schema_text(spec.msg_type_name),
+                                  {"history": q.history, "depth": q.depth, "reliability": q.reliability,
+                                   "durability": q.durability})
+            self.create_subscription(spec.msg_type, spec.name, self._writer_for(spec.name), spec.qos, raw=True)
+            self.counts[spec.name] = 0
+        self.ready = ReadyReporter(self, lambda: True)
+
+    def _writer_for(self, topic: str):
+        write = self.writer.write
+        counts = self.counts
+
+        def on_raw(data: bytes) -> None:
+            now = time.time_ns()
+            write(topic, now, bytes(data), now)
+            counts[topic] += 1
+
+        return on_raw
+
+    def destroy_node(self) -> None:
+        try:
+            # drain what is already queued, then finalise the bag
+            deadline = time.monotonic() + 0.3
+            while time.monotonic() < deadline:
+                runtime.spin_once(self, timeout_sec=0.05)
+        except Exception:  # noqa: BLE001 - shutting down; finalising the bag matters more
+            pass
+        self.writer.finish()
+        print(json.dumps({"recorder_done": self.counts}), flush=True)
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    return runtime.run(RecorderNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

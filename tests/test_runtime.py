@@ -1,0 +1,385 @@
+"""The runtime on the Cyclone adapter, with real processes on loopback.
+
+Processes synchronise on their printed events (READY / MATCHED / DONE lines), never on
+sleeps: a talker waits until its publisher is matched, the test waits until both sides
+report the match, then tells the talker to go.  Each test uses its own random DDS domain
+and the runtime's default loopback-only configuration (``CYCLONEDDS_URI`` unset).
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent / "helpers"))
+
+from procs import NodeProcess, isolated_env, run_code, run_helper  # noqa: E402
+from rt_common import LAYOUT, sample, string_sample  # noqa: E402
+
+from spline_msgs_py import msg  # noqa: E402
+from spline_msgs_py.convert import encode  # noqa: E402
+from spline_msgs_py.runtime import arguments, dds_config, parameters  # noqa: E402
+from spline_msgs_py.runtime.errors import ArgumentError, ParamsFileError  # noqa: E402
+
+
+def _start_pair(topic: str, count: int, *, kind: str = "array", raw: bool = False, period: str = "0.001"):
+    env = isolated_env()
+    listener = NodeProcess("rt_listener.py", "--topic", topic, "--count", str(count), "--kind", kind,
+                           *(["--raw"] if raw else []), env=env)
+    talker = NodeProcess("rt_talker.py", "--topic", topic, "--count", str(count), "--kind", kind,
+                         "--period", period, env=env)
+    listener.expect("READY")
+    talker.expect("READY")
+    return talker, listener
+
+
+# ============================================================================ pub/sub
+def test_talker_to_listener_delivers_every_sample_in_order_with_exact_values():
+    n = 500  # 0.5 s at 1 kHz through ROS-default reliable QoS (depth 100 for a loaded CI host)
+    talker, listener = _start_pair("/test/chatter", n)
+    with talker, listener:
+        assert talker.expect("MATCHED") == "MATCHED subs=1"  # graph count (count_subscribers)
+        assert listener.expect("MATCHED") == "MATCHED pubs=1"
+        talker.send("go")
+        talker.expect("SENT", timeout=30)
+        lines = listener.lines("MSG", n, timeout=30)
+        listener.expect("DONE")
+        for k, line in enumerate(lines, start=1):
+            t_hex, *v_hex = line.split()[1:]
+            t, values = sample(k)
+            # exact float64 round trip: compared bit for bit via float.hex()
+            assert float.fromhex(t_hex) == t, f"sample {k}: t"
+            assert [float.fromhex(h) for h in v_hex] == values, f"sample {k}: values"
+        # graceful shutdown on both signals: exit code 0 and nothing on stderr
+        assert listener.stop(signal.SIGINT) == 0
+        assert talker.stop(signal.SIGTERM) == 0
+        assert listener.stderr == "" and talker.stderr == ""
+
+
+def test_raw_subscription_bytes_equal_cyclonedds_serialization_of_the_same_sample():
+    n = 40
+    talker, listener = _start_pair("/test/raw", n, raw=True)
+    with talker, listener:
+        talker.expect("MATCHED")
+        listener.expect("MATCHED")
+        talker.send("go")
+        lines = listener.lines("RAW", n)
+        for k, line in enumerate(lines, start=1):
+            expected = msg.serialize(encode(LAYOUT, *sample(k)))
+            assert bytes.fromhex(line.split()[1]) == expected, f"sample {k}"
+        assert listener.stop() == 0 and talker.stop() == 0
+
+
+def test_raw_string_bytes_are_the_cdr_bytes_padded_to_a_multiple_of_4():
+    # DDS carries payloads in multiples of 4 bytes: a raw subscription hands out the bytes as
+    # received (what rosbag2 stores), i.e. the CDR serialization plus 0-3 zero bytes.
+    from mcap_ros2._dynamic import generate_dynamic
+    from rosbags.typesys import Stores, get_typestore
+
+    n = 14
+    decode_mcap = generate_dynamic("std_msgs/msg/String", msg.schema_text("std_msgs/msg/String"))
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    talker, listener = _start_pair("/test/raw_string", n, kind="string", raw=True)
+    with talker, listener:
+        talker.expect("MATCHED")
+        listener.expect("MATCHED")
+        talker.send("go")
+        for k, line in enumerate(listener.lines("RAW", n), start=1):
+            raw = bytes.fromhex(line.split()[1])
+            ser = msg.serialize(msg.String(data=string_sample(k)))
+            assert raw == ser + bytes(-len(ser) % 4)
+            assert msg.deserialize(raw, msg.String).data == string_sample(k)
+            assert decode_mcap["std_msgs/msg/String"](raw).data == string_sample(k)
+            assert store.deserialize_cdr(raw, "std_msgs/msg/String").data == string_sample(k)
+        assert listener.stop() == 0 and talker.stop() == 0
+
+
+def test_ros_discovery_info_lists_the_node_and_its_writer():
+    from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication
+    from cyclonedds.core import Qos, ReadCondition, WaitSet
+    from cyclonedds.domain import Domain, DomainParticipant
+    from cyclonedds.sub import DataReader
+    from cyclonedds.topic import Topic
+
+    from spline_msgs_py.msg import idl
+    from spline_msgs_py.runtime._cyclone import _ANY_SAMPLE, _delete_entity, cyclone_qos
+    from spline_msgs_py.topics import QosProfile
+
+    env = isolated_env()
+    domain_id = int(env["ROS_DOMAIN_ID"])
+    domain = Domain(domain_id, dds_config.LOOPBACK_CONFIG)
+    dp = DomainParticipant(domain_id)
+    try:
+        reader = DataReader(dp, Topic(dp, "ros_discovery_info", idl.ParticipantEntitiesInfo),
+                            qos=cyclone_qos(QosProfile("reliable", "transient_local", "keep_last", 1)))
+        ws = WaitSet(dp)
+        ws.attach(ReadCondition(reader, _ANY_SAMPLE))
+        with NodeProcess("rt_talker.py", "--topic", "/test/disc", env=env) as talker:
+            talker.expect("READY")  # publisher created -> graph sample with its writer
+            talker_info = None
+            end = time.monotonic() + 20
+            while talker_info is None and time.monotonic() < end:
+                ws.wait(int(1e9))
+                for info in reader.take(N=100):
+                    nodes = {n.node_name: n for n in info.node_entities_info_seq}
+                    if "talker" in nodes and nodes["talker"].writer_gid_seq:
+                        talker_info = nodes["talker"]
+            assert talker_info is not None, "no ros_discovery_info sample for node 'talker'"
+            assert talker_info.node_namespace == "/"
+            pubs = BuiltinDataReader(dp, BuiltinTopicDcpsPublication)
+            end = time.monotonic() + 20
+            keys = set()
+            while time.monotonic() < end and not keys:
+                keys = {e.key.bytes for e in pubs.read(N=1000) if e.topic_name == "rt/test/disc"}
+                if not keys:
+                    ws.wait(int(1e8))  # discovery of the writer is asynchronous; bounded wait
+            gids = {bytes(g.data[:16]) for g in talker_info.writer_gid_seq}
+            assert keys and keys <= gids, "the DDS writer of /test/disc is listed as the node's writer"
+            assert all(bytes(g.data[16:]) == bytes(8) for g in talker_info.writer_gid_seq)
+            assert talker.stop() == 0
+    finally:
+        _delete_entity(dp)
+        _delete_entity(domain)
+
+
+# ============================================================================ parameters
+def _params(result) -> dict:
+    line = next(line for line in result.stdout.splitlines() if line.startswith("PARAMS "))
+    return json.loads(line[len("PARAMS "):])
+
+
+def test_parameters_from_command_line_are_typed_by_their_defaults():
+    r = run_helper("rt_param_node.py", "--ros-args", "-p", "gain:=2", "-p", "count:=7", "-p", "label:=abc",
+                   "-p", "enabled:=true", "-p", "weights:=[1, 2.5]", "-p", "gains.kp:=1e-3", env=isolated_env())
+    assert r.returncode == 0, r.stderr
+    p = _params(r)
+    assert p["gain"] == [2.0, "DOUBLE"]  # int given for a float parameter: converted
+    assert p["count"] == [7, "INTEGER"]
+    assert p["label"] == ["abc", "STRING"]
+    assert p["enabled"] == [True, "BOOL"]
+    assert p["weights"] == [[1.0, 2.5], "DOUBLE_ARRAY"]
+    assert p["gains.kp"] == [0.001, "DOUBLE"]  # ROS reads 1e-3 as a float (PyYAML alone: a string)
+    assert p["knots"] == [[0.0, 0.5, 1.0], "DOUBLE_ARRAY"]  # default kept
+    # set_parameters: read-only rejected, callback rejects gain < 0, type error, valid change applied
+    (ro_ok, ro_reason), (cb_ok, cb_reason), (ty_ok, ty_reason), (ok, _) = p["_set"]
+    assert not ro_ok and "read-only" in ro_reason
+    assert not cb_ok and cb_reason == "gain must be >= 0"
+    assert not ty_ok and "count" in ty_reason and "integer" in ty_reason
+    assert ok and p["_gain_after_set"] == 0.25
+    assert r.stderr == ""
+
+
+def test_parameters_file_node_section_beats_wildcard_and_command_line_beats_file(tmp_path):
+    f = tmp_path / "params.yaml"
+    f.write_text(textwrap.dedent("""\
+        /**:
+          ros__parameters:
+            count: 5
+            label: from_wildcard
+            only_for_other_nodes: 1.0
+        param_node:
+          ros__parameters:
+            label: from_node_section
+            gains:
+              kp: 4.0
+            weights: [3, 4]
+        """))
+    r = run_helper("rt_param_node.py", "--ros-args", "--params-file", str(f), "-p", "count:=9", env=isolated_env())
+    assert r.returncode == 0, r.stderr
+    p = _params(r)
+    assert p["count"] == [9, "INTEGER"]
+    assert p["label"] == ["from_node_section", "STRING"]
+    assert p["gains.kp"] == [4.0, "DOUBLE"]
+    assert p["weights"] == [[3.0, 4.0], "DOUBLE_ARRAY"]
+    assert p["gain"] == [1.5, "DOUBLE"]
+
+
+@pytest.mark.parametrize("ros_args, must_contain", [
+    (["-p", "count:=abc"], ["'count'", "expected integer", "'abc'", "-p count"]),
+    (["-p", "count:=2.5"], ["'count'", "expected integer"]),
+    (["-p", "enabled:=1"], ["'enabled'", "expected bool"]),
+    (["-p", "gain:=-2.0"], ["'gain'", "gain must be >= 0"]),
+    (["-p", "gian:=1.0"], ["'gian'", "no parameter"]),
+    (["-p", "gain"], ["-p", "NAME:=VALUE"]),
+    (["--frobnicate"], ["--frobnicate"]),
+    (["--params-file", "/nonexistent/params.yaml"], ["/nonexistent/params.yaml"]),
+])
+def test_bad_parameters_fail_at_startup_with_a_message_naming_them(ros_args, must_contain):
+    r = run_helper("rt_param_node.py", "--ros-args", *ros_args, env=isolated_env())
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr
+    for text in must_contain:
+        assert text in r.stderr, (text, r.stderr)
+
+
+def test_unknown_parameter_in_node_section_of_file_fails_naming_it(tmp_path):
+    f = tmp_path / "params.yaml"
+    f.write_text("param_node:\n  ros__parameters:\n    bogus: 1\n")
+    r = run_helper("rt_param_node.py", "--ros-args", "--params-file", str(f), env=isolated_env())
+    assert r.returncode == 2 and "'bogus'" in r.stderr and str(f) in r.stderr
+
+
+def test_node_spinning_exits_zero_and_quietly_on_sigterm_and_sigint():
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        with NodeProcess("rt_param_node.py", "--spin", env=isolated_env()) as node:
+            node.expect("PARAMS")
+            assert node.stop(sig) == 0
+            assert node.stderr == ""
+
+
+def test_topic_table_topics_refuse_other_qos_or_type():
+    code = textwrap.dedent("""
+        from spline_msgs_py import runtime, topics, msg
+        runtime.init([])
+        node = runtime.Node("qos_check")
+        spec = topics.PLANT_STATE
+        pub = node.create_publisher(spec.msg_type, spec.name)          # None -> the spec's profile
+        assert pub.qos_profile == spec.qos
+        sub = node.create_subscription(spec.msg_type, spec.name, print, spec.qos)
+        for args in [(spec.msg_type, spec.name, topics.DIAGNOSTICS), (msg.String, spec.name, None)]:
+            try:
+                node.create_publisher(*args)
+            except runtime.TopicMismatch as exc:
+                print("REFUSED", exc)
+        d = node.create_publisher(msg.Float64MultiArray, "/plant/diagnostics")
+        assert d.qos_profile == topics.DIAGNOSTICS
+        runtime.shutdown()
+        """)
+    r = run_code(code, env=isolated_env())
+    assert r.returncode == 0, r.stderr
+    refused = [line for line in r.stdout.splitlines() if line.startswith("REFUSED")]
+    assert len(refused) == 2 and all("/plant/state" in line for line in refused)
+
+
+# ============================================================================ timers
+def test_timer_at_1khz_is_drift_free_with_median_period_within_5_percent():
+    r = run_helper("rt_timer_probe.py", "--period", "0.001", "--count", "1000", env=isolated_env())
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout.split("STATS ", 1)[1])
+    stamps = np.array(s["stamps"], dtype=np.int64)
+    period = s["period_ns"]
+    periods = np.diff(stamps)
+    assert abs(np.median(periods) - period) < 0.05 * period
+    # drift-free: call i serves deadline k_i = i + 1 + (deadlines skipped so far), and starts
+    # at or after it, and (median) well within one period of it
+    k = np.arange(1, len(stamps) + 1) + np.array(s["missed_at"])
+    lateness = stamps - (s["start_ns"] + k * period)
+    assert lateness.min() >= 0  # never early
+    assert np.median(lateness) < 0.2 * period
+    assert s["calls"] == 1000 and s["calls"] + s["missed"] == k[-1]
+    # no catch-up bursts even when the host preempts us: each call serves a later deadline
+    # than the one before, so any three consecutive calls span more than one period
+    assert (stamps[2:] - stamps[:-2] > period).all()
+    print(f"1 kHz timer: median period {np.median(periods) / 1e3:.1f} us, "
+          f"p1/p99 {np.percentile(periods, 1) / 1e3:.1f}/{np.percentile(periods, 99) / 1e3:.1f} us, "
+          f"lateness median {np.median(lateness) / 1e3:.1f} us p99 {np.percentile(lateness, 99) / 1e3:.1f} us, "
+          f"missed {s['missed']}, margin {s['margin_ns'] / 1e3:.0f} us")
+
+
+def test_timer_that_falls_behind_counts_missed_periods_instead_of_bursting():
+    # period 2 ms; callback 10 overruns by 7 ms: it returns 3.5 periods after its deadline D10,
+    # so D11 and D12 are skipped (missed += 2), D13 is served late at once, then D14, D15, ...
+    period_ms, stall_ms = 2.0, 7.0
+    r = run_helper("rt_timer_probe.py", "--period", str(period_ms / 1e3), "--count", "30", "--stall-at", "10",
+                   "--stall-ms", str(stall_ms), env=isolated_env())
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout.split("STATS ", 1)[1])
+    stamps = np.array(s["stamps"], dtype=np.int64)
+    period = s["period_ns"]
+    missed_at = np.array(s["missed_at"])
+    jump = missed_at[10] - missed_at[9]  # counted by the first call after the stall
+    assert 2 <= jump <= 4, jump  # 2 exactly unless the host adds > 0.5 ms of delay
+    assert np.diff(stamps)[9] >= stall_ms * 1e6  # the stall itself
+    # no burst: the calls after the stall do not catch up on D11, D12 (three consecutive calls
+    # would then fall within one period)
+    assert (stamps[2:] - stamps[:-2] > period).all(), "burst of catch-up calls"
+    k = np.arange(1, len(stamps) + 1) + missed_at
+    lateness = stamps - (s["start_ns"] + k * period)
+    assert (lateness >= 0).all() and np.median(lateness[11:]) < 0.2 * period  # back on the grid
+
+
+# ============================================================================ pure pieces
+def test_ros_args_parsing_remaps_levels_and_removal():
+    argv = ["prog", "--mine", "--ros-args", "-r", "__node:=plant2", "-r", "__ns:=/sim", "-r", "state:=/x/state",
+            "--log-level", "debug", "-e", "/enclave", "-p", "a.b:=[1, 2]", "--", "--after"]
+    ra = arguments.parse_ros_args(argv)
+    assert (ra.node_name, ra.namespace, ra.remaps) == ("plant2", "/sim", {"state": "/x/state"})
+    assert ra.log_levels == {"": "debug"} and ra.params == [("a.b", [1, 2])]
+    assert arguments.remove_ros_args(argv) == ["prog", "--mine", "--after"]
+    with pytest.raises(ArgumentError, match="--bogus"):
+        arguments.parse_ros_args(["--ros-args", "--bogus"])
+    with pytest.raises(ArgumentError, match="needs a value"):
+        arguments.parse_ros_args(["--ros-args", "-p"])
+
+
+@pytest.mark.parametrize("text, value", [
+    ("2", 2), ("2.0", 2.0), ("1e-3", 1e-3), ("-2E+4", -2e4), ("true", True), ("False", False),
+    ("abc", "abc"), ("'1'", "1"), ("[1, 2.5]", [1, 2.5]), ("[a, b]", ["a", "b"]), (".inf", float("inf")),
+])
+def test_param_values_are_parsed_as_ros2_yaml(text, value):
+    assert arguments.parse_param_value(text) == value
+    assert type(arguments.parse_param_value(text)) is type(value)
+
+
+@pytest.mark.parametrize("pattern, fqn, matches", [
+    ("/**", "/plant", True), ("/**", "/sim/plant", True), ("plant", "/plant", True), ("/plant", "/plant", True),
+    ("plant", "/sim/plant", False), ("/sim/plant", "/sim/plant", True), ("sim/plant", "/sim/plant", True),
+    ("/**/plant", "/sim/a/plant", True), ("/**/plant", "/plant", True), ("/*", "/plant", True),
+    ("/*", "/sim/plant", False), ("/sim/*", "/sim/plant", True), ("controller", "/plant", False),
+])
+def test_params_file_node_keys_match_like_ros2(pattern, fqn, matches):
+    assert arguments.node_pattern_matches(pattern, fqn) is matches
+
+
+def test_params_file_errors_name_the_file_and_key(tmp_path):
+    f = tmp_path / "p.yaml"
+    f.write_text("plant:\n  parameters:\n    a: 1\n")
+    with pytest.raises(ParamsFileError, match=r"p\.yaml:plant.*ros__parameters"):
+        arguments.load_params_file(f)
+    f.write_text("plant:\n  ros__parameters:\n    a:\n")
+    with pytest.raises(ParamsFileError, match="'a' has no value"):
+        arguments.load_params_file(f)
+
+
+@pytest.mark.parametrize("value, declared, ok, out", [
+    (2, parameters.ParameterType.DOUBLE, True, 2.0),
+    (2.5, parameters.ParameterType.INTEGER, False, None),
+    (True, parameters.ParameterType.INTEGER, False, None),
+    (1, parameters.ParameterType.BOOL, False, None),
+    ([1, 2], parameters.ParameterType.DOUBLE_ARRAY, True, [1.0, 2.0]),
+    ([1, "a"], parameters.ParameterType.STRING_ARRAY, False, None),
+    ([], parameters.ParameterType.INTEGER_ARRAY, True, []),
+    ("x", parameters.ParameterType.STRING, True, "x"),
+])
+def test_parameter_values_must_have_the_declared_type(value, declared, ok, out):
+    accepted, coerced = parameters.coerce_value(value, declared)
+    assert accepted is ok
+    if ok:
+        assert coerced == out and type(coerced) is type(out)
+
+
+def test_loopback_config_is_set_only_when_the_user_gave_none(monkeypatch):
+    monkeypatch.delenv("CYCLONEDDS_URI", raising=False)
+    monkeypatch.delenv("SPLINE_STACK_DDS", raising=False)
+    assert "loopback" in dds_config.ensure_dds_config()
+    import os
+
+    uri = os.environ["CYCLONEDDS_URI"]
+    assert uri == dds_config.LOOPBACK_CONFIG and 'address="127.0.0.1"' in uri
+    monkeypatch.setenv("CYCLONEDDS_URI", "file:///etc/mine.xml")
+    dds_config.ensure_dds_config()
+    assert os.environ["CYCLONEDDS_URI"] == "file:///etc/mine.xml"
+    monkeypatch.delenv("CYCLONEDDS_URI")
+    monkeypatch.setenv("SPLINE_STACK_DDS", "network")
+    dds_config.ensure_dds_config()
+    assert "CYCLONEDDS_URI" not in os.environ
+    monkeypatch.setenv("SPLINE_STACK_DDS", "bogus")
+    with pytest.raises(ValueError, match="SPLINE_STACK_DDS"):
+        dds_config.ensure_dds_config()
