@@ -103,13 +103,13 @@ def test_raw_string_bytes_are_the_cdr_bytes_padded_to_a_multiple_of_4():
 
 def test_ros_discovery_info_lists_the_node_and_its_writer():
     from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication
-    from cyclonedds.core import Qos, ReadCondition, WaitSet
+    from cyclonedds.core import Policy, ReadCondition, WaitSet
     from cyclonedds.domain import Domain, DomainParticipant
     from cyclonedds.sub import DataReader
     from cyclonedds.topic import Topic
 
     from spline_msgs_py.msg import idl
-    from spline_msgs_py.runtime._cyclone import _ANY_SAMPLE, _delete_entity, cyclone_qos
+    from spline_msgs_py.runtime.cyclone.context import _ANY_SAMPLE, _delete_entity, cyclone_qos
     from spline_msgs_py.topics import QosProfile
 
     env = isolated_env()
@@ -140,6 +140,15 @@ def test_ros_discovery_info_lists_the_node_and_its_writer():
                 keys = {e.key.bytes for e in pubs.read(N=1000) if e.topic_name == "rt/test/disc"}
                 if not keys:
                     ws.wait(int(1e8))  # discovery of the writer is asynchronous; bounded wait
+            # what remote ROS 2 readers see of that writer: XCDR1 only (rmw_cyclonedds/fastrtps
+            # readers accept nothing else) and the profile asked for (reliable, volatile, depth 100)
+            (endpoint,) = [e for e in pubs.read(N=1000) if e.topic_name == "rt/test/disc"]
+            assert endpoint.type_name == "std_msgs::msg::dds_::Float64MultiArray_"
+            assert endpoint.qos[Policy.DataRepresentation] == Policy.DataRepresentation(
+                use_cdrv0_representation=True, use_xcdrv2_representation=False)
+            assert endpoint.qos[Policy.Durability] == Policy.Durability.Volatile
+            assert endpoint.qos[Policy.History] == Policy.History.KeepLast(100)
+            assert isinstance(endpoint.qos[Policy.Reliability], Policy.Reliability.Reliable)
             gids = {bytes(g.data[:16]) for g in talker_info.writer_gid_seq}
             assert keys and keys <= gids, "the DDS writer of /test/disc is listed as the node's writer"
             assert all(bytes(g.data[16:]) == bytes(8) for g in talker_info.writer_gid_seq)
@@ -234,7 +243,7 @@ def test_node_spinning_exits_zero_and_quietly_on_sigterm_and_sigint():
             assert node.stderr == ""
 
 
-def test_topic_table_topics_refuse_other_qos_or_type():
+def test_topic_table_topics_refuse_other_reliability_durability_or_type():
     code = textwrap.dedent("""
         from spline_msgs_py import runtime, topics, msg
         runtime.init([])
@@ -250,12 +259,21 @@ def test_topic_table_topics_refuse_other_qos_or_type():
                 print("REFUSED", exc)
         d = node.create_publisher(msg.Float64MultiArray, "/plant/diagnostics")
         assert d.qos_profile == topics.DIAGNOSTICS
+        # history depth is endpoint-local: a recorder may keep a deeper reader history
+        import dataclasses
+        deep = node.create_subscription(spec.msg_type, spec.name, print, dataclasses.replace(spec.qos, depth=1000))
+        assert deep.qos_profile.depth == 1000
+        try:
+            node.create_subscription(spec.msg_type, spec.name, print,
+                                     dataclasses.replace(spec.qos, reliability="best_effort"))
+        except runtime.TopicMismatch as exc:
+            print("REFUSED", exc)
         runtime.shutdown()
         """)
     r = run_code(code, env=isolated_env())
     assert r.returncode == 0, r.stderr
     refused = [line for line in r.stdout.splitlines() if line.startswith("REFUSED")]
-    assert len(refused) == 2 and all("/plant/state" in line for line in refused)
+    assert len(refused) == 3 and all("/plant/state" in line for line in refused)
 
 
 # ============================================================================ timers
@@ -294,9 +312,14 @@ def test_timer_that_falls_behind_counts_missed_periods_instead_of_bursting():
     stamps = np.array(s["stamps"], dtype=np.int64)
     period = s["period_ns"]
     missed_at = np.array(s["missed_at"])
-    jump = missed_at[10] - missed_at[9]  # counted by the first call after the stall
-    assert 2 <= jump <= 4, jump  # 2 exactly unless the host adds > 0.5 ms of delay
     assert np.diff(stamps)[9] >= stall_ms * 1e6  # the stall itself
+    k_served = np.arange(1, len(stamps) + 1) + missed_at  # deadline index each call served
+    k_due = (stamps - s["start_ns"]) // period  # latest deadline passed when it started (clock)
+    jump = missed_at[10] - missed_at[9]  # counted by the first call after the stall
+    # the stall ends >= 3.5 periods after D10: D11 and D12 are skipped (more on a loaded host),
+    # and the count is exactly the deadlines that passed, as the timestamps say
+    assert jump >= 2 and jump == k_due[10] - k_served[9] - 1, (jump, k_due[10], k_served[9])
+    assert (k_served <= k_due).all() and np.mean(k_served == k_due) >= 0.9
     # no burst: the calls after the stall do not catch up on D11, D12 (three consecutive calls
     # would then fall within one period)
     assert (stamps[2:] - stamps[:-2] > period).all(), "burst of catch-up calls"
@@ -383,3 +406,141 @@ def test_loopback_config_is_set_only_when_the_user_gave_none(monkeypatch):
     monkeypatch.setenv("SPLINE_STACK_DDS", "bogus")
     with pytest.raises(ValueError, match="SPLINE_STACK_DDS"):
         dds_config.ensure_dds_config()
+
+
+# ============================================================================ rclpy pass-through
+_FAKE_RCLPY = {
+    "rclpy/__init__.py": """
+_ok = [False]
+def init(args=None, **kw): _ok[0] = True
+def ok(context=None): return _ok[0]
+def try_shutdown(context=None): _ok[0] = False
+def spin(node, executor=None): raise KeyboardInterrupt
+def spin_once(node, executor=None, timeout_sec=None): pass
+def get_global_executor(): return None
+""",
+    "rclpy/executors.py": "class SingleThreadedExecutor: pass\nclass ExternalShutdownException(Exception): pass\n",
+    "rclpy/exceptions.py": ("class InvalidParameterTypeException(Exception): pass\n"
+                            "class InvalidParameterValueException(Exception): pass\n"),
+    "rclpy/qos.py": """
+import enum
+class ReliabilityPolicy(enum.Enum): RELIABLE = 1; BEST_EFFORT = 2
+class DurabilityPolicy(enum.Enum): TRANSIENT_LOCAL = 1; VOLATILE = 2
+class HistoryPolicy(enum.Enum): KEEP_LAST = 1; KEEP_ALL = 2
+class QoSProfile:
+    def __init__(self, **kw): self.__dict__.update(kw)
+""",
+    "rclpy/parameter.py": """
+import enum
+class Parameter:
+    class Type(enum.IntEnum): NOT_SET = 0; BOOL = 1; INTEGER = 2; DOUBLE = 3; STRING = 4
+    def __init__(self, name, type_=None, value=None):
+        self.name, self.value = name, value
+        self.type_ = type_ if type_ is not None else {bool: 1, int: 2, float: 3, str: 4}.get(type(value), 0)
+""",
+    "rclpy/node.py": """
+from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.parameter import Parameter
+class _Endpoint:
+    def __init__(self, topic, qos): self.topic_name, self.qos = topic, qos
+    def get_subscription_count(self): return 1
+class Node:
+    def __init__(self, node_name, *, namespace=None, parameter_overrides=None, **kw):
+        self._name, self._parameters = node_name, {}
+        self._parameter_overrides = {p.name: p for p in (parameter_overrides or [])}
+    def get_fully_qualified_name(self): return '/' + self._name
+    def resolve_topic_name(self, topic): return topic if topic.startswith('/') else '/' + topic
+    def create_publisher(self, msg_type, topic, qos, **kw): return _Endpoint(topic, qos)
+    def create_subscription(self, msg_type, topic, cb, qos, raw=False, **kw):
+        e = _Endpoint(topic, qos); e.raw = raw; return e
+    def create_timer(self, period, cb, group=None, clock=None):
+        class T: pass
+        t = T(); t.callback = cb; return t
+    def count_publishers(self, topic): return 1
+    def has_parameter(self, name): return name in self._parameters
+    def declare_parameter(self, name, value=None, descriptor=None, ignore_override=False):
+        given = self._parameter_overrides.get(name)
+        if given is not None:
+            if type(given.value) is not type(value):
+                raise InvalidParameterTypeException(name)
+            value = given.value
+        p = Parameter(name, value=value); p.descriptor = descriptor
+        self._parameters[name] = p
+        return p
+""",
+    "rcl_interfaces/__init__.py": "",
+    "rcl_interfaces/msg.py": """
+class ParameterDescriptor:
+    def __init__(self, description='', read_only=False): self.description, self.read_only = description, read_only
+class SetParametersResult:
+    def __init__(self, successful=True, reason=''): self.successful, self.reason = successful, reason
+""",
+    "builtin_interfaces/__init__.py": "",
+    "builtin_interfaces/msg.py": "from spline_msgs_py.msg.idl import Time, Duration\n",
+    "std_msgs/__init__.py": "",
+    "std_msgs/msg.py": ("from spline_msgs_py.msg.idl import Bool, Float64, Float64MultiArray, Header, Int64, "
+                        "MultiArrayDimension, MultiArrayLayout, String\n"),
+    "geometry_msgs/__init__.py": "",
+    "geometry_msgs/msg.py": ("from spline_msgs_py.msg.idl import Point, Pose, PoseStamped, Quaternion, Twist, "
+                             "TwistStamped, Vector3, Vector3Stamped, Wrench, WrenchStamped\n"),
+    "rosgraph_msgs/__init__.py": "",
+    "rosgraph_msgs/msg.py": "from spline_msgs_py.msg.idl import Clock\n",
+}
+
+
+def test_rclpy_backend_wrapper_against_a_stand_in_rclpy(tmp_path):
+    # rclpy cannot be installed here: check the pass-through's own logic (QoS table, parameter
+    # descriptor/int->float/errors, unknown overrides, timer.missed, quiet spin) on a stand-in.
+    for rel, text in _FAKE_RCLPY.items():
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text(textwrap.dedent(text))
+    code = textwrap.dedent("""
+        import time
+        from spline_msgs_py import msg, runtime, topics
+        from rclpy.parameter import Parameter
+        assert runtime.BACKEND == "rclpy" and msg.BACKEND == "rclpy"
+        runtime.init([])
+        node = runtime.Node("n", "", parameter_overrides=[Parameter("gain", value=2), Parameter("typo", value=1.0)])
+        p = node.declare_parameter("gain", 1.0, "a gain", read_only=True)
+        assert p.value == 2.0 and isinstance(p.value, float) and p.descriptor.read_only
+        assert p.descriptor.description == "a gain"
+        node._parameter_overrides["count"] = Parameter("count", value="x")
+        try:
+            node.declare_parameter("count", 3)
+        except runtime.ParameterTypeError as exc:
+            assert "'count'" in str(exc)
+            print("TYPEERROR")
+        try:
+            node.check_parameter_overrides()
+        except runtime.UnknownParameter as exc:
+            assert "'typo'" in str(exc)
+            print("UNKNOWN")
+        pub = node.create_publisher(msg.Float64MultiArray, "/plant/state")
+        assert pub.qos.durability.name == "VOLATILE" and pub.qos.depth == 10
+        assert pub.wait_for_subscriptions(1, 0.1)
+        diag = node.create_subscription(msg.Float64MultiArray, "/plant/diagnostics", print, None, raw=True)
+        assert diag.qos.durability.name == "TRANSIENT_LOCAL" and diag.raw
+        try:
+            node.create_publisher(msg.String, "/plant/state")
+        except runtime.TopicMismatch:
+            print("MISMATCH")
+        now = [0]
+        time.monotonic_ns = lambda: now[0]  # steady clock under test control
+        t = node.create_timer(0.01, lambda: None)
+        now[0] = 10_100_000  # on time for deadline 1
+        t.callback()
+        now[0] = 45_000_000  # the executor got here 3.5 periods later: deadlines 2 and 3 skipped
+        t.callback()
+        assert t.missed == 2, t.missed
+        now[0] = 50_200_000
+        t.callback()
+        assert t.missed == 2, t.missed
+        node._spline_overrides_checked = True
+        runtime.spin(node)  # the stand-in raises KeyboardInterrupt: spin returns quietly
+        runtime.shutdown()
+        print("OK")
+        """)
+    env = isolated_env(SPLINE_STACK_BACKEND="rclpy", PYTHONPATH=str(tmp_path))
+    r = run_code(code, env=env)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["TYPEERROR", "UNKNOWN", "MISMATCH", "OK"]

@@ -3,16 +3,18 @@
 Publishers and subscribers take their profile from the same :class:`TopicSpec`,
 so a QoS mismatch (e.g. a reliable reader that never connects to a best-effort
 writer) cannot be built: the runtime also refuses a ``create_publisher`` /
-``create_subscription`` on a topic of :data:`TOPICS` with another profile or
-message type.  Pure data: imports neither a DDS library nor ``rclpy``.
+``create_subscription`` on a topic of :data:`TOPICS` with another message type or
+another reliability/durability (history depth is endpoint-local and may differ).
+Pure data: imports neither a DDS library nor ``rclpy``.
 
 Profiles
 --------
 ``DEFAULT``      reliable, volatile, keep-last 10 (ROS 2's default) -- signals;
 ``DIAGNOSTICS``  reliable, transient-local, keep-last 1 -- a late joiner (a
                  recorder, ``ros2 topic echo``) gets the latest counters at once;
-``CLOCK``        best-effort, volatile, keep-last 1 -- ``rclcpp::ClockQoS`` and the
-                 profile rclpy's time source subscribes with.
+``CLOCK``        reliable, volatile, keep-last 10 -- so a recorder keeps every sample;
+                 rclpy's time source and ``rclcpp::ClockQoS`` subscribe best-effort, and a
+                 best-effort reader matches a reliable writer, so ROS 2 nodes still connect.
 """
 
 from __future__ import annotations
@@ -69,8 +71,10 @@ class QosProfile:
 DEFAULT = QosProfile("reliable", "volatile", "keep_last", 10)
 #: Latched counters: reliable, transient-local, keep-last 1.
 DIAGNOSTICS = QosProfile("reliable", "transient_local", "keep_last", 1)
-#: /clock: best-effort, volatile, keep-last 1 (rclcpp::ClockQoS).
-CLOCK = QosProfile("best_effort", "volatile", "keep_last", 1)
+#: /clock: reliable, volatile, keep-last 10. rclcpp's ClockQoS subscribers are best-effort, and a
+#: best-effort reader matches a reliable writer, so ROS 2 nodes with use_sim_time still connect;
+#: being reliable lets the recorder keep every sample ("every published message is recorded").
+CLOCK = QosProfile("reliable", "volatile", "keep_last", 10)
 #: ROS 2 sensor-data profile (best-effort, keep-last 5), for optional high-rate side channels.
 SENSOR_DATA = QosProfile("best_effort", "volatile", "keep_last", 5)
 

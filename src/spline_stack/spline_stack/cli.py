@@ -64,6 +64,20 @@ def _cmd_lqr(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from .replay import replay_bag, replay_controller
+
+    if args.controller:
+        res = replay_controller(args.bag, args.scenario)
+        print(json.dumps(res))
+        ok = res["compared"] > 0 and res["max_abs_diff"] <= args.tolerance
+        if not ok:
+            print(f"spline-stack: controller replay differs (max |du| = {res['max_abs_diff']})", file=sys.stderr)
+        return 0 if ok else 1
+    print(json.dumps(replay_bag(args.bag, rate=args.rate, wait_subscribers=args.wait_subscribers)))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="spline-stack", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -97,6 +111,15 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("lqr", help="LQR gain, closed-loop poles and the Lyapunov matrix P as JSON")
     s.add_argument("model", nargs="?", default="aircraft_linear")
     s.set_defaults(func=_cmd_lqr)
+    s = sub.add_parser("replay", help="publish a recording with its timing, or re-run its controller offline")
+    s.add_argument("bag", metavar="BAG")
+    s.add_argument("--rate", type=float, default=1.0, help="playback speed factor")
+    s.add_argument("--wait-subscribers", type=int, default=0, help="wait for this many subscribers per topic")
+    s.add_argument("--controller", action="store_true",
+                   help="offline: feed recorded states/references to the controller, compare commands")
+    s.add_argument("--scenario", help="with --controller: use this scenario instead of the bag's")
+    s.add_argument("--tolerance", type=float, default=1e-9, help="with --controller: allowed max |du|")
+    s.set_defaults(func=_cmd_replay)
     for register in _EXTRA_COMMANDS:
         register(sub)
     return p

@@ -154,6 +154,7 @@ def launch(
         ref.wait_line("READY", startup_timeout)
         ctl.wait_line("READY", startup_timeout)
         plant = start("plant", {"wait_for_subscribers": 3, "startup_timeout": startup_timeout})
+        print(f"RUNNING {scn.name} mode={mode} bag={bag}", file=sys.stderr, flush=True)
         if on_started is not None:
             on_started(procs)
         while plant.proc.poll() is None and not interrupted:
@@ -167,8 +168,8 @@ def launch(
             p.stop()
     result = {
         "bag": str(bag), "mode": mode, "scenario": scn.name, "interrupted": interrupted,
-        "plant": procs[-1].result("plant_done") if len(procs) == 4 else None,
-        "recorder": procs[0].result("recorder_done") if procs else None,
+        "plant": next((p.result("plant_done") for p in procs if p.name == "plant"), None),
+        "recorder": next((p.result("recorder_done") for p in procs if p.name == "recorder"), None),
         "returncodes": {p.name: p.proc.returncode for p in procs},
         "logs": str(log_dir),
     }

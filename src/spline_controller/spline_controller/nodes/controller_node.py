@@ -13,7 +13,7 @@ import numpy as np
 
 from spline_msgs_py import runtime, topics
 from spline_plant.nodes.common import (
-    DiagnosticsPublisher, ReadyReporter, Rejections, declare_run_parameters, encode, layouts_for,
+    DiagnosticsPublisher, ReadyReporter, Rejections, declare_run_parameters, encode, layouts_for, writer_qos,
 )
 
 from ..builders import build_controller, build_reference
@@ -38,7 +38,7 @@ class ControllerNode(runtime.Node):
         self.published = 0
         self.resent = 0
         self.cmd_pub = self.create_publisher(topics.CONTROLLER_COMMAND.msg_type, topics.CONTROLLER_COMMAND.name,
-                                             topics.CONTROLLER_COMMAND.qos)
+                                             writer_qos(topics.CONTROLLER_COMMAND))
         self.diag = DiagnosticsPublisher(self, topics.CONTROLLER_DIAGNOSTICS)
         self.create_subscription(topics.PLANT_STATE.msg_type, topics.PLANT_STATE.name, self.on_state,
                                  topics.PLANT_STATE.qos)

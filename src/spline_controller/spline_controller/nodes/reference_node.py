@@ -11,7 +11,7 @@ import sys
 
 from spline_msgs_py import runtime, topics
 from spline_plant.nodes.common import (
-    DiagnosticsPublisher, ReadyReporter, Rejections, declare_run_parameters, encode, layouts_for,
+    DiagnosticsPublisher, ReadyReporter, Rejections, declare_run_parameters, encode, layouts_for, writer_qos,
 )
 
 from ..builders import build_reference
@@ -28,7 +28,7 @@ class ReferenceNode(runtime.Node):
         self.rejects = Rejections(self)
         self.last_k = -1
         self.published = 0
-        self.pub = self.create_publisher(topics.REFERENCE.msg_type, topics.REFERENCE.name, topics.REFERENCE.qos)
+        self.pub = self.create_publisher(topics.REFERENCE.msg_type, topics.REFERENCE.name, writer_qos(topics.REFERENCE))
         self.diag = DiagnosticsPublisher(self, topics.REFERENCE_DIAGNOSTICS)
         self.create_subscription(topics.PLANT_STATE.msg_type, topics.PLANT_STATE.name, self.on_state,
                                  topics.PLANT_STATE.qos)

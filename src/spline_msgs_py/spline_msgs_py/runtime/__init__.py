@@ -59,7 +59,7 @@ if BACKEND == "rclpy":  # pragma: no cover - rclpy is not installable on the dev
         init, ok, shutdown, spin, spin_once, spin_until, try_shutdown,
     )
 else:
-    from ._cyclone import (
+    from .cyclone import (  # noqa: F401  (Publisher, Subscription, Timer: for type hints)
         Node, Publisher, SingleThreadedExecutor, Subscription, Timer, get_default_context, get_global_executor,
         init, ok, shutdown, spin, spin_once, spin_until, try_shutdown,
     )

@@ -142,9 +142,10 @@ class Node(_RclpyNode):
             name = _msg.ros_type_name(msg_type)
             if name != spec.msg_type_name:
                 raise TopicMismatch(f"topic {spec.name!r} carries {spec.msg_type_name}, not {name}")
-            if profile is not None and profile != spec.qos:
+            if profile is not None and (profile.reliability, profile.durability) != (
+                    spec.qos.reliability, spec.qos.durability):  # history/depth may differ (local)
                 raise TopicMismatch(f"topic {spec.name!r} must use QoS {spec.qos}, got {profile}")
-            profile = spec.qos
+            profile = profile or spec.qos
         return rclpy_qos(profile or DEFAULT)
 
     def create_publisher(self, msg_type: type, topic: str, qos_profile: Any = None, **kw: Any) -> Any:

@@ -17,10 +17,19 @@ from spline_msgs_py.convert import MessageRejected, SignalLayout, decode, encode
 from ..engine import ControlAffinePlant
 from ..scenario import Scenario, ScenarioError, load_scenario
 
-__all__ = ["ReadyReporter", "NodeConfig", "declare_run_parameters", "Layouts", "layouts_for", "Rejections",
+__all__ = ["writer_qos", "ReadyReporter", "NodeConfig", "declare_run_parameters", "Layouts", "layouts_for", "Rejections",
            "DiagnosticsPublisher", "decode", "encode"]
 
 MODES = ("realtime", "lockstep")
+WRITER_DEPTH = 1000  # samples a writer keeps for retransmission (1 s at 1 kHz)
+
+
+def writer_qos(spec: topics.TopicSpec) -> topics.QosProfile:
+    """The topic's profile with a deep *writer* history. Reliability and durability (what decides
+    matching) are the table's; the depth is local to the writer. A reader that matched a moment
+    after the writer saw it still gets the first samples by retransmission instead of losing them
+    to a keep-last-10 history that has already moved on at 1 kHz."""
+    return dataclasses.replace(spec.qos, history="keep_last", depth=max(spec.qos.depth, WRITER_DEPTH))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -119,7 +128,7 @@ class DiagnosticsPublisher:
     """Publishes a node's counters as a latched Float64MultiArray (``t[s]`` then counters)."""
 
     def __init__(self, node: Any, spec: topics.TopicSpec) -> None:
-        self.pub = node.create_publisher(spec.msg_type, spec.name, spec.qos)
+        self.pub = node.create_publisher(spec.msg_type, spec.name, spec.qos)  # keep-last 1, latched
         self._layout: SignalLayout | None = None
 
     def publish(self, t: float, counters: Mapping[str, float]) -> None:

@@ -15,7 +15,7 @@ from spline_msgs_py import runtime, topics
 from spline_msgs_py.msg import Clock, Time
 
 from ..stepper import LATE, SAFE, PlantStepper, StepperConfig
-from .common import DiagnosticsPublisher, Rejections, declare_run_parameters, encode, layouts_for
+from .common import DiagnosticsPublisher, Rejections, declare_run_parameters, encode, layouts_for, writer_qos
 
 
 class PlantNode(runtime.Node):
@@ -36,8 +36,9 @@ class PlantNode(runtime.Node):
         order = int(scn.raw.get("reference", {}).get("order", 2))
         self.layouts = layouts_for(plant, order)
         self.rejects = Rejections(self)
-        self.state_pub = self.create_publisher(topics.PLANT_STATE.msg_type, topics.PLANT_STATE.name, topics.PLANT_STATE.qos)
-        self.clock_pub = self.create_publisher(Clock, topics.CLOCK_TOPIC.name, topics.CLOCK_TOPIC.qos)
+        self.state_pub = self.create_publisher(topics.PLANT_STATE.msg_type, topics.PLANT_STATE.name,
+                                               writer_qos(topics.PLANT_STATE))
+        self.clock_pub = self.create_publisher(Clock, topics.CLOCK_TOPIC.name, writer_qos(topics.CLOCK_TOPIC))
         self.diag = DiagnosticsPublisher(self, topics.PLANT_DIAGNOSTICS)
         self.cmd_sub = self.create_subscription(topics.CONTROLLER_COMMAND.msg_type, topics.CONTROLLER_COMMAND.name,
                                                 self.on_command, topics.CONTROLLER_COMMAND.qos)
@@ -50,6 +51,7 @@ class PlantNode(runtime.Node):
         self.started = False
         period = 1.0 / self.cfg.rate_hz if self.cfg.mode == "realtime" else 0.05
         self.timer = self.create_timer(period, self.on_timer)
+        self.create_timer(0.5, lambda: self.started and self.diag.publish(self.stepper.t, self.counters()))
         self._wait_started = time.monotonic()
         self._last_progress = time.monotonic()
 
@@ -94,7 +96,11 @@ class PlantNode(runtime.Node):
 
     def step_and_publish(self) -> None:
         self._retries = 0
+        previous = self.stepper.last_status
         status = self.stepper.advance()
+        if (status == SAFE) != (previous == SAFE):  # entering or leaving the safe command: tell now
+            self.diag.publish(self.stepper.t, self.counters())
+            self.get_logger().warn(f"t={self.stepper.t:.3f}: {'applying the safe command' if status == SAFE else 'controller back'}")
         if status in (LATE, SAFE):
             self.get_logger().warn(f"t={self.stepper.t:.3f}: command {status} "
                                    f"(misses {self.stepper.counters['deadline_misses']})", throttle_duration_sec=1.0)
@@ -103,8 +109,7 @@ class PlantNode(runtime.Node):
             self.finish()
             return
         self.publish_sample()
-        if self.stepper.k % 1000 == 0:
-            self.diag.publish(self.stepper.t, self.counters())
+
 
     # -- callbacks ------------------------------------------------------------------------------
     def on_command(self, msg) -> None:

@@ -7,6 +7,7 @@ default; ``spline-stack bag recover DIR`` repairs the unfinished file).
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 import time
@@ -17,6 +18,9 @@ from spline_msgs_py import runtime, topics
 from spline_msgs_py.bag import BagWriter
 from spline_msgs_py.msg import schema_text
 from spline_plant.nodes.common import ReadyReporter, declare_run_parameters, layouts_for
+
+
+RECORDER_DEPTH = 100_000  # samples kept per topic while the recorder catches up (100 s at 1 kHz)
 
 
 class RecorderNode(runtime.Node):
@@ -49,7 +53,10 @@ class RecorderNode(runtime.Node):
             self.writer.add_topic(spec.name, spec.msg_type_name, schema_text(spec.msg_type_name),
                                   {"history": q.history, "depth": q.depth, "reliability": q.reliability,
                                    "durability": q.durability})
-            self.create_subscription(spec.msg_type, spec.name, self._writer_for(spec.name), spec.qos, raw=True)
+            # Same reliability/durability as the topic (so it matches), but a deep reader history:
+            # a reliable keep-last-10 reader loses samples whenever the recorder falls 10 behind.
+            deep = dataclasses.replace(q, history="keep_last", depth=RECORDER_DEPTH)
+            self.create_subscription(spec.msg_type, spec.name, self._writer_for(spec.name), deep, raw=True)
             self.counts[spec.name] = 0
         self.ready = ReadyReporter(self, lambda: True)
 

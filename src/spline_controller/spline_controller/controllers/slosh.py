@@ -1,0 +1,519 @@
+"""Adaptive spline sliding-mode controllers for the fuel-slosh spacecraft (seed Chapter 5).
+
+One controller class, :class:`SlidingSplineController`, covers the SISO design of Sec. 5.1
+(output ``theta``, input ``F_T``), the gimbal design of Sec. 5.2 (outputs ``v_z, theta``, inputs
+``delta, F_T, M``) and their use on the multi-mass model (unmodelled slosh modes). The seed's own
+SISO laws, run as literally as they can be run, are in :mod:`.slosh_seed`.
+Derivations, departures from the seed and results: ``docs/slosh_control.md``.
+
+Conventions (project-wide): ``e = y - y_d``; ``theta_tilde = theta_hat - theta_star``; B-spline
+order ``k`` (degree ``k - 1``).
+
+Design, per tracked channel ``i`` with relative degree ``r_i``::
+
+    r_i = 1 (v_z):    s_i = e_i + c_i int(e_i)                       (5.88)
+    r_i = 2 (theta):  s_i = e_i' + lam_i e_i + c_i int(e_i)           (departure: (5.88) has r = 1)
+
+    y_i^(r_i) = f_i(x) + sum_j g_ij(x) v_j                           (v: the controller's inputs)
+    f_hat_i = f_known_i + theta_fi^T B_fi(z),   g_hat_ij = theta_gij^T B_gij(z)
+    W_i = -f_hat_i - eta_hat_i tanh(s_i/eps_i) - kappa_i tanh(s_i/eps_i)
+          + y_d,i^(r_i) - (lam_i e_i' + c_i e_i) - k_i s_i           (r = 1: - c_i e_i only)
+
+and the command solves ``G_hat v = W`` for the tracked rows by weighted minimum norm (allocation
+below). Then ``s_i' = -k_i s_i - theta_fi_tilde^T B_fi - sum_j theta_gij_tilde^T B_gij v_j + (approx.
+error) - (robust terms)`` and the laws
+
+    theta_fi_hat' = gamma_fi (B_fi s_i - sigma (theta_fi_hat - theta_fi^0))
+    theta_gij_hat' = gamma_gij (B_gij s_i v_j - sigma (theta_gij_hat - theta_gij^0))   (with the u_j
+                                                     factor the seed's (5.92)-(5.100) lack)
+    eta_hat_i' = gamma_eta (s_i tanh(s_i/eps) - sigma (eta_hat_i - eta_i^0))     (5.101)-(5.103)
+
+make ``V = sum s_i^2/2 + sum theta_tilde^T theta_tilde/(2 gamma) + sum eta_tilde^2/(2 gamma_eta)``
+decrease outside a ball (``sigma = 0`` and no bound: ``V' = -sum k_i s_i^2 + s . eta``). All
+laws are explicit-Euler steps followed by box projection (:mod:`..adaptation`).
+
+Allocation. With ``D = diag(accel_scale)`` (per tracked row) and ``S = diag(input_scale)`` (per
+input), the normalised matrix ``A = D^-1 G_hat S`` and ``w = D^-1 W``: ``v = S A^T (A A^T +
+mu I)^-1 w``, ``mu = max(0, g_floor^2 - lambda_min(A A^T))``. If ``A A^T`` is well conditioned
+(``mu = 0``) this is the exact minimum of ``sum (v_j / scale_j)^2`` subject to ``G_hat v = W``
+(so ``G_hat v = W`` holds exactly and the Lyapunov argument is untouched). Otherwise (a vanishing
+``g_hat``, a rank-deficient estimate, the structurally singular 3x3 gimbal matrix when ``psi`` is
+tracked too) it is Tikhonov-damped and ``|S^-1 v| <= |w| / g_floor``: the command stays bounded
+for *any* estimate, the event is counted (``counters["singular_allocation"]``) and logged at a
+throttled rate.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..adaptation import AdaptiveBound, AdaptiveSpline
+from .base import ControllerBase
+
+FloatArray = NDArray[np.float64]
+
+__all__ = ["Feature", "SlidingChannel", "SlidingSplineController", "Approx"]
+
+Approx = AdaptiveSpline | float
+
+
+@dataclasses.dataclass(frozen=True)
+class Feature:
+    """A controller signal computed from the plant state: ``x[plus] + sign * x[other]``.
+
+    Parameters
+    ----------
+    name : str
+        Signal name (``"psi"``, ``"psi_dot"``, ...), for messages and logs.
+    plus : int
+        Index of the state taken with sign +1.
+    other : int, default -1
+        Index of a second state (``-1``: none).
+    sign : float, default 0
+        Its sign (``+1`` or ``-1``; ignored when ``other == -1``).
+    """
+
+    name: str
+    plus: int
+    other: int = -1
+    sign: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.plus < 0:
+            raise ValueError(f"plus: state index must be >= 0, got {self.plus}")
+        if self.other >= 0 and self.sign not in (1.0, -1.0):
+            raise ValueError(f"sign: must be +1 or -1 for a two-state feature, got {self.sign}")
+
+
+@dataclasses.dataclass(frozen=True)
+class SlidingChannel:
+    """One tracked output.
+
+    Parameters
+    ----------
+    name : str
+        Output name (logs, messages).
+    output : int
+        Feature index of ``y_i``.
+    ref_row : int
+        Row of the reference array ``r`` that holds ``y_d,i`` and its derivatives.
+    rate : int or None
+        Feature index of ``y_i'`` for relative degree 2; ``None`` for relative degree 1.
+    lam : float
+        ``s = e' + lam e + c int(e)`` (relative degree 2), ``lam > 0`` [1/s]; must be 0 for
+        relative degree 1.
+    c_int : float
+        Integral coefficient ``c`` in ``s`` [1/s] (relative degree 1) or [1/s^2] (2); ``>= 0``.
+    k : float
+        Gain on ``s`` [1/s], ``> 0``.
+    accel_scale : float
+        Typical size of ``y^(r)`` [unit of y / s^r], ``> 0``: normalises the allocation rows.
+    kinematic : bool
+        Add the known kinematic drift ``theta_dot * v_x`` to ``f_hat`` (the ``v_z`` row of the
+        body-frame models: ``v_z' = theta_dot v_x + a_z``).
+    robust_gain : float
+        ``kappa_i >= 0``: known bound on the reconstruction error of the ``g`` terms, applied as
+        ``kappa_i tanh(s_i / epsilon)`` (the seed's undefined ``sum eta_ff sgn(s)`` of (5.104),
+        read as ``sum_j eta_gg_ij sgn(s_i)`` and smoothed).
+    epsilon : float
+        tanh width of the ``robust_gain`` term [unit of s], ``> 0``.
+    """
+
+    name: str
+    output: int
+    ref_row: int
+    rate: int | None = None
+    lam: float = 0.0
+    c_int: float = 0.0
+    k: float = 1.0
+    accel_scale: float = 1.0
+    kinematic: bool = False
+    robust_gain: float = 0.0
+    epsilon: float = 0.01
+
+    def __post_init__(self) -> None:
+        for nm in ("lam", "c_int", "k", "accel_scale", "robust_gain", "epsilon"):
+            v = getattr(self, nm)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ValueError(f"{nm}: must be a finite number, got {v!r}")
+        if self.k <= 0:
+            raise ValueError(f"k: must be > 0, got {self.k}")
+        if self.accel_scale <= 0:
+            raise ValueError(f"accel_scale: must be > 0, got {self.accel_scale}")
+        if self.epsilon <= 0:
+            raise ValueError(f"epsilon: must be > 0, got {self.epsilon}")
+        if self.c_int < 0 or self.robust_gain < 0:
+            raise ValueError("c_int, robust_gain: must be >= 0")
+        if self.rate is None:
+            if self.lam != 0.0:
+                raise ValueError("lam: a relative-degree-1 channel has s = e + c int(e); use c_int, not lam")
+        elif self.lam <= 0:
+            raise ValueError(f"lam: must be > 0 for a relative-degree-2 channel, got {self.lam}")
+
+    @property
+    def relative_degree(self) -> int:
+        return 1 if self.rate is None else 2
+
+
+def _as_inputs(name: str, idx: Sequence[int], n_features: int) -> tuple[int, ...]:
+    t = tuple(int(i) for i in idx)
+    if not t or any(i < 0 or i >= n_features for i in t):
+        raise ValueError(f"{name}: feature indices must lie in [0, {n_features}), got {t}")
+    return t
+
+
+class SlidingSplineController(ControllerBase):
+    """Adaptive spline sliding controller with weighted minimum-norm allocation.
+
+    Parameters
+    ----------
+    features : sequence of Feature
+        The controller's signals ``z`` computed from the plant state.
+    channels : sequence of SlidingChannel
+        Tracked outputs (``n_c >= 1``).
+    f_hat : sequence of (AdaptiveSpline or float), length n_c
+        Drift estimates ``f_hat_i`` (a float is a fixed value).
+    f_inputs : sequence of sequence of int, length n_c
+        Feature indices fed to each ``f_hat_i`` (its basis dimension).
+    g_hat : sequence of sequence of (AdaptiveSpline or float), shape (n_c, n_v)
+        Input-gain estimates ``g_hat_ij`` of the controller's inputs ``v`` (row = channel).
+    g_inputs : sequence of sequence of sequence of int, shape (n_c, n_v, *)
+        Feature indices of each ``g_hat_ij``.
+    bounds : sequence of (AdaptiveBound or None), length n_c, optional
+        Adaptive reconstruction-error bounds (5.101)-(5.103).
+    input_scale : array_like, shape (n_v,), optional
+        Actuator scales [input units] of the allocation's weights ``1/scale_j^2`` (default 1).
+    input_map : array_like, shape (n_u, n_v), optional
+        Plant command ``u = P v`` (default identity). E.g. the SISO controller on a body-frame
+        model: ``v = F_T``, ``u = (delta, F_T, M) = (0, F_T, d F_T)``.
+    u_max : array_like, shape (n_v,), optional
+        Safety limit ``|v_j| <= u_max_j`` (default inf). Hits are counted in
+        ``counters["saturated"]``; the laws then use the limited ``v``.
+    g_floor : float
+        Smallest admitted singular value of the normalised allocation matrix (> 0).
+    v_x : callable ``(t, x_list) -> float``, optional
+        Axial velocity [m/s] for ``kinematic`` channels (a state, or the exogenous ``v_x(t)``).
+    theta_dot : int, optional
+        Feature index of ``theta_dot`` for ``kinematic`` channels.
+    adapt : bool
+        Run the laws (``False``: the estimates stay at their initial values, the ``*_frozen``
+        twins; the integral of ``e`` still runs).
+    """
+
+    def __init__(
+        self,
+        features: Sequence[Feature],
+        channels: Sequence[SlidingChannel],
+        f_hat: Sequence[Approx],
+        f_inputs: Sequence[Sequence[int]],
+        g_hat: Sequence[Sequence[Approx]],
+        g_inputs: Sequence[Sequence[Sequence[int]]],
+        *,
+        bounds: Sequence[AdaptiveBound | None] | None = None,
+        input_scale: ArrayLike | None = None,
+        input_map: ArrayLike | None = None,
+        u_max: ArrayLike | float | None = None,
+        g_floor: float = 0.05,
+        v_x: Callable[[float, list[float]], float] | None = None,
+        theta_dot: int | None = None,
+        adapt: bool = True,
+    ) -> None:
+        self.features = tuple(features)
+        if not self.features:
+            raise ValueError("features: need at least one feature")
+        nf = len(self.features)
+        self.channels = tuple(channels)
+        nc = len(self.channels)
+        if nc < 1:
+            raise ValueError("channels: need at least one tracked channel")
+        for ch in self.channels:
+            if not 0 <= ch.output < nf or (ch.rate is not None and not 0 <= ch.rate < nf):
+                raise ValueError(f"channels: {ch.name}: feature index out of range")
+            if ch.ref_row < 0:
+                raise ValueError(f"channels: {ch.name}: ref_row must be >= 0")
+        if len(f_hat) != nc or len(f_inputs) != nc:
+            raise ValueError(f"f_hat, f_inputs: need one per channel ({nc})")
+        if len(g_hat) != nc or len(g_inputs) != nc:
+            raise ValueError(f"g_hat, g_inputs: need one row per channel ({nc})")
+        nv = len(g_hat[0])
+        if nv < 1 or any(len(row) != nv for row in g_hat) or any(len(row) != nv for row in g_inputs):
+            raise ValueError("g_hat, g_inputs: every row needs one entry per controller input")
+        self.n_virtual = nv
+        for nm, a in [("f_hat", f) for f in f_hat] + [("g_hat", g) for row in g_hat for g in row]:
+            if not isinstance(a, AdaptiveSpline):
+                if isinstance(a, bool) or not isinstance(a, (int, float)) or not math.isfinite(a):
+                    raise ValueError(f"{nm}: expected an AdaptiveSpline or a finite number, got {a!r}")
+        self.f_hat = tuple(f_hat)
+        self.g_hat = tuple(tuple(row) for row in g_hat)
+        self._f_in = tuple(_as_inputs("f_inputs", fi, nf) for fi in f_inputs)
+        self._g_in = tuple(tuple(_as_inputs("g_inputs", gi, nf) for gi in row) for row in g_inputs)
+        for a, idx in list(zip(self.f_hat, self._f_in)) + [
+            (g, gi) for row, rin in zip(self.g_hat, self._g_in) for g, gi in zip(row, rin)
+        ]:
+            if isinstance(a, AdaptiveSpline) and a.basis.d != len(idx):
+                raise ValueError(f"f_inputs, g_inputs: a {a.basis.d}-D spline was given {len(idx)} inputs")
+        self.bounds = tuple(bounds) if bounds is not None else (None,) * nc
+        if len(self.bounds) != nc:
+            raise ValueError(f"bounds: need one per channel ({nc}) or None")
+        scale = np.ones(nv) if input_scale is None else np.asarray(input_scale, dtype=float).reshape(-1)
+        if scale.shape != (nv,) or not np.all(np.isfinite(scale)) or np.any(scale <= 0):
+            raise ValueError(f"input_scale: need {nv} finite values > 0, got {input_scale!r}")
+        self.input_scale = scale
+        if input_map is None:
+            self.input_map = None
+            n_u = nv
+        else:
+            P = np.asarray(input_map, dtype=float)
+            if P.ndim != 2 or P.shape[1] != nv or not np.all(np.isfinite(P)):
+                raise ValueError(f"input_map: expected a finite (n_u, {nv}) matrix, got shape {P.shape}")
+            self.input_map = P
+            n_u = P.shape[0]
+        umax = np.full(nv, math.inf) if u_max is None else np.asarray(u_max, dtype=float).reshape(-1)
+        if umax.size == 1:
+            umax = np.full(nv, float(umax[0]))
+        if umax.shape != (nv,) or np.any(np.isnan(umax)) or np.any(umax <= 0):
+            raise ValueError(f"u_max: need {nv} values > 0 (inf allowed), got {u_max!r}")
+        self.u_max = umax
+        if not math.isfinite(g_floor) or g_floor <= 0:
+            raise ValueError(f"g_floor: must be finite and > 0, got {g_floor}")
+        self.g_floor = float(g_floor)
+        if any(ch.kinematic for ch in self.channels) and (v_x is None or theta_dot is None):
+            raise ValueError("v_x, theta_dot: a kinematic channel needs the axial velocity and theta_dot")
+        if theta_dot is not None and not 0 <= theta_dot < nf:
+            raise ValueError(f"theta_dot: feature index out of range, got {theta_dot}")
+        self.v_x = v_x
+        self.theta_dot = theta_dot
+        self.adapt = bool(adapt)
+
+        # ---- hot-path tables (plain Python: 1-3 channels, 1-3 inputs)
+        self._feat = [(f.plus, f.other, f.sign) for f in self.features]
+        self._simple_feat = all(o < 0 for _, o, _ in self._feat)
+        self._inv_acc = [1.0 / ch.accel_scale for ch in self.channels]
+        self._scale = scale.tolist()
+        self._umax = umax.tolist()
+        self._floor2 = self.g_floor**2
+        self._P = None if self.input_map is None else self.input_map.tolist()
+        self._n_u = n_u
+        self._warn_box()
+        super().__init__(n_inputs=n_u)
+
+    # ------------------------------------------------------------------ set-up helpers
+    def _warn_box(self) -> None:
+        """Warn once if the projection boxes admit a vanishing normalised gain (the runtime guard
+        then bounds the command; see the module docstring)."""
+        if len(self.channels) != 1:
+            return
+        row = self.g_hat[0]
+        best = 0.0
+        for g, sc in zip(row, self._scale):
+            if isinstance(g, AdaptiveSpline):
+                lo, hi = float(np.min(g.lower)), float(np.max(g.upper))
+                m = 0.0 if lo <= 0.0 <= hi else min(abs(lo), abs(hi))
+            else:
+                m = abs(float(g))
+            best = max(best, m * sc * self._inv_acc[0])
+        if best < self.g_floor:
+            import logging
+
+            logging.getLogger(f"spline_controller.{type(self).__name__}").warning(
+                "g_hat: the projection box admits |g_hat| -> 0; commands will be bounded by the "
+                "damped allocation (g_floor=%g) and each such sample counted", self.g_floor)
+
+    def reset_state(self) -> None:
+        for a in self._all_approx():
+            a.reset()
+        for b in self.bounds:
+            if b is not None:
+                b.reset()
+        nc = len(self.channels)
+        self._int = [0.0] * nc
+        self._s = [0.0] * nc
+        self._e = [0.0] * nc
+        self._fh = [0.0] * nc
+        self._mu = 0.0
+        self._v = [0.0] * self.n_virtual
+        self.counters.update({"singular_allocation": 0, "saturated": 0})
+
+    def _all_approx(self) -> list[AdaptiveSpline]:
+        out = [a for a in self.f_hat if isinstance(a, AdaptiveSpline)]
+        out += [g for row in self.g_hat for g in row if isinstance(g, AdaptiveSpline)]
+        return out
+
+    # ------------------------------------------------------------------ evaluation helpers
+    @staticmethod
+    def _eval(a: Approx, z: list[float], idx: tuple[int, ...]) -> float:
+        if not isinstance(a, AdaptiveSpline):
+            return a
+        if len(idx) == 1:
+            return a(z[idx[0]])
+        return a(np.array([z[i] for i in idx]))
+
+    def features_of(self, x: FloatArray) -> list[float]:
+        """Feature values ``z`` at state ``x`` (list of floats)."""
+        xl = x.tolist()
+        if self._simple_feat:
+            return [xl[p] for p, _, _ in self._feat]
+        return [xl[p] if o < 0 else xl[p] + s * xl[o] for p, o, s in self._feat]
+
+    # ------------------------------------------------------------------ allocation
+    def _allocate(self, A: list[list[float]], w: list[float]) -> list[float]:
+        """Damped minimum-norm solution ``y = A^T (A A^T + mu I)^-1 w`` (normalised units)."""
+        n = len(A)
+        m = len(A[0])
+        floor = self._floor2
+        if n == 1:
+            a = A[0]
+            q = 0.0
+            for v in a:
+                q += v * v
+            mu = floor - q if q < floor else 0.0
+            self._mu = mu
+            if mu > 0.0:
+                self._singular(f"|g_hat| = {math.sqrt(q):.3g} < g_floor = {self.g_floor:g}")
+            c = w[0] / (q + mu)
+            return [v * c for v in a]
+        if n == 2:
+            a0, a1 = A
+            p = q = r = 0.0
+            for j in range(m):
+                p += a0[j] * a0[j]
+                q += a0[j] * a1[j]
+                r += a1[j] * a1[j]
+            half = 0.5 * (p - r)
+            lmin = 0.5 * (p + r) - math.sqrt(half * half + q * q)
+            mu = floor - lmin if lmin < floor else 0.0
+            self._mu = mu
+            if mu > 0.0:
+                self._singular(f"sigma_min(A) = {math.sqrt(max(lmin, 0.0)):.3g} < g_floor = {self.g_floor:g}")
+                p += mu
+                r += mu
+            det = p * r - q * q
+            y0 = (r * w[0] - q * w[1]) / det
+            y1 = (p * w[1] - q * w[0]) / det
+            return [a0[j] * y0 + a1[j] * y1 for j in range(m)]
+        An = np.array(A)
+        M = An @ An.T
+        lmin = float(np.linalg.eigvalsh(M)[0])
+        mu = floor - lmin if lmin < floor else 0.0
+        self._mu = mu
+        if mu > 0.0:
+            self._singular(f"sigma_min(A) = {math.sqrt(max(lmin, 0.0)):.3g} < g_floor = {self.g_floor:g}")
+        y = np.linalg.solve(M + mu * np.eye(n), np.asarray(w))
+        return (An.T @ y).tolist()
+
+    def _singular(self, why: str) -> None:
+        self.counters["singular_allocation"] += 1
+        self._log.warning("singular_allocation", f"allocation matrix nearly singular ({why}); "
+                          "command bounded by Tikhonov damping")
+
+    # ------------------------------------------------------------------ control law
+    def compute(self, t: float, dt: float, x: FloatArray, r: FloatArray) -> FloatArray:
+        z = self.features_of(x)
+        rl = r.tolist()
+        nv = self.n_virtual
+        A: list[list[float]] = []
+        w: list[float] = []
+        s_all = self._s
+        e_all = self._e
+        for i, ch in enumerate(self.channels):
+            ri = rl[ch.ref_row]
+            e = z[ch.output] - ri[0]
+            if ch.rate is None:
+                s = e + ch.c_int * self._int[i]
+                W = ri[1] - ch.c_int * e
+            else:
+                ed = z[ch.rate] - ri[1]
+                s = ed + ch.lam * e + ch.c_int * self._int[i]
+                W = ri[2] - ch.lam * ed - ch.c_int * e
+            fh = self._eval(self.f_hat[i], z, self._f_in[i])
+            if ch.kinematic:
+                fh += z[self.theta_dot] * self.v_x(t, x.tolist())  # type: ignore[misc, index]
+            W -= fh + ch.k * s
+            b = self.bounds[i]
+            if b is not None:
+                W -= b.term(s)
+            if ch.robust_gain:
+                W -= ch.robust_gain * math.tanh(s / ch.epsilon)
+            ia = self._inv_acc[i]
+            gi = self._g_in[i]
+            grow = self.g_hat[i]
+            A.append([self._eval(grow[j], z, gi[j]) * self._scale[j] * ia for j in range(nv)])
+            w.append(W * ia)
+            s_all[i] = s
+            e_all[i] = e
+            self._fh[i] = fh
+        y = self._allocate(A, w)
+        v = [y[j] * self._scale[j] for j in range(nv)]
+        for j in range(nv):
+            lim = self._umax[j]
+            if v[j] > lim or v[j] < -lim:
+                v[j] = lim if v[j] > 0 else -lim
+                self.counters["saturated"] += 1
+                self._log.warning("saturated", f"t={t}: command {j} limited to +-{lim:g}")
+        self._v = v
+        if self.adapt:
+            # One explicit-Euler step of every law, then projection (AdaptiveSpline). The
+            # regressors were cached by the evaluations above.
+            for i in range(len(self.channels)):
+                s = s_all[i]
+                f = self.f_hat[i]
+                if isinstance(f, AdaptiveSpline):
+                    f.adapt_sigma(dt, s)
+                for j, g in enumerate(self.g_hat[i]):
+                    if isinstance(g, AdaptiveSpline):
+                        g.adapt_sigma(dt, s * v[j])
+                b = self.bounds[i]
+                if b is not None:
+                    b.adapt(dt, s)
+        for i, ch in enumerate(self.channels):
+            if ch.c_int:
+                self._int[i] += dt * e_all[i]
+        if self._P is None:
+            return np.array(v)
+        return np.array([sum(pj * vj for pj, vj in zip(row, v)) for row in self._P])
+
+    # ------------------------------------------------------------------ introspection
+    @property
+    def sliding(self) -> list[float]:
+        """``s_i`` of the last update (per channel)."""
+        return list(self._s)
+
+    @property
+    def virtual_command(self) -> list[float]:
+        """``v`` of the last update (the controller's inputs, before ``input_map``)."""
+        return list(self._v)
+
+    def estimates(self) -> dict[str, FloatArray | float]:
+        """Current coefficient vectors (``f_<channel>``, ``g_<channel>_<j>``) and bounds (``eta_<channel>``)."""
+        out: dict[str, FloatArray | float] = {}
+        for ch, f, row, b in zip(self.channels, self.f_hat, self.g_hat, self.bounds):
+            out[f"f_{ch.name}"] = f.theta if isinstance(f, AdaptiveSpline) else float(f)
+            for j, g in enumerate(row):
+                out[f"g_{ch.name}_{j}"] = g.theta if isinstance(g, AdaptiveSpline) else float(g)
+            if b is not None:
+                out[f"eta_{ch.name}"] = b.value
+        return out
+
+    def in_boxes(self) -> bool:
+        """Every adaptive estimate inside its projection box (and every bound in ``[0, upper]``)."""
+        for a in self._all_approx():
+            th = a.theta
+            if not (np.all(th >= a.lower) and np.all(th <= a.upper) and np.all(np.isfinite(th))):
+                return False
+        for b in self.bounds:
+            if b is not None and not (0.0 <= b.value <= b.upper):
+                return False
+        return True
+
+    def log(self) -> dict[str, float]:
+        out = {f"s_{ch.name}": s for ch, s in zip(self.channels, self._s)}
+        out.update({f"fhat_{ch.name}": f for ch, f in zip(self.channels, self._fh)})
+        for ch, b in zip(self.channels, self.bounds):
+            if b is not None:
+                out[f"eta_{ch.name}"] = b.value
+        out["alloc_damping"] = self._mu
+        return out

@@ -1,0 +1,228 @@
+"""Publisher, Subscription and Timer of the Cyclone adapter."""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import TYPE_CHECKING, Any, Callable
+
+from cyclonedds._clayer import ddspy_take, ddspy_write
+from cyclonedds.core import DDSException, Listener, ReadCondition
+from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
+
+from spline_msgs_py.topics import QosProfile
+
+from .context import _ANY_SAMPLE, _delete_entity, cyclone_qos
+
+if TYPE_CHECKING:
+    from .node import Node
+
+__all__ = ["Publisher", "Subscription", "Timer"]
+
+_TAKE_BATCH = 256
+
+
+# ============================================================================ entities
+def _wait_matched(entity: "Publisher | Subscription", count: int, timeout_sec: float | None) -> bool:
+    """Wait on the entity's match condition (set by the DDS listener), in slices so that a
+    SIGINT/SIGTERM (which only sets the context's flag) ends the wait within 0.1 s."""
+    ctx = entity._node._rt_ctx
+    end = None if timeout_sec is None else time.monotonic() + timeout_sec
+    with entity._cv:
+        while entity._matched < count:
+            if not ctx.ok():
+                return False
+            remaining = 0.1 if end is None else min(0.1, end - time.monotonic())
+            if remaining <= 0:
+                return False
+            entity._cv.wait(remaining)
+        return True
+
+
+class Publisher:
+    """A DataWriter on ``rt/<topic>``; create with :meth:`Node.create_publisher`."""
+
+    def __init__(self, node: "Node", msg_type: type, topic: str, profile: QosProfile) -> None:
+        self.msg_type = msg_type
+        self.topic_name = topic
+        self.qos_profile = profile
+        self._node = node
+        self._cv = threading.Condition()
+        self._matched = 0
+        listener = Listener(on_publication_matched=self._on_matched)
+        dds_topic = node._rt_ctx.topic("rt" + topic, msg_type)
+        self._writer = DataWriter(node._rt_ctx.participant, dds_topic, qos=cyclone_qos(profile), listener=listener)
+        self._ref = self._writer._ref
+
+    @property
+    def topic(self) -> str:
+        return self.topic_name
+
+    def _on_matched(self, writer: Any, status: Any) -> None:
+        with self._cv:
+            self._matched = int(status.current_count)
+            self._cv.notify_all()
+
+    def publish(self, msg: Any) -> None:
+        """Publish a message of ``msg_type``, or already-serialized CDR ``bytes`` (header included)."""
+        if isinstance(msg, (bytes, bytearray, memoryview)):
+            data = bytes(msg)
+        elif type(msg) is self.msg_type:
+            data = msg.serialize(use_version_2=False)
+        else:
+            raise TypeError(f"publisher on {self.topic_name!r} expects {self.msg_type.__name__}, "
+                            f"got {type(msg).__name__}")
+        pad = -len(data) % 4
+        ret = ddspy_write(self._ref, data + b"\0" * pad if pad else data)
+        if ret < 0:
+            raise DDSException(ret, f"publish on {self.topic_name!r}")
+
+    def get_subscription_count(self) -> int:
+        """Number of matched subscriptions (readers whose QoS is compatible)."""
+        return self._matched
+
+    def wait_for_subscriptions(self, count: int = 1, timeout_sec: float | None = None) -> bool:
+        """Block until at least ``count`` subscriptions are matched (event-driven); False on timeout/shutdown."""
+        return _wait_matched(self, count, timeout_sec)
+
+    def destroy(self) -> bool:
+        return self._node.destroy_publisher(self)
+
+    def _delete(self) -> None:
+        _delete_entity(self._writer)
+
+
+class Subscription:
+    """A DataReader on ``rt/<topic>``; create with :meth:`Node.create_subscription`."""
+
+    def __init__(self, node: "Node", msg_type: type, topic: str, callback: Callable[[Any], Any],
+                 profile: QosProfile, raw: bool) -> None:
+        self.msg_type = msg_type
+        self.topic_name = topic
+        self.callback = callback
+        self.qos_profile = profile
+        self.raw = raw
+        self._node = node
+        self._cv = threading.Condition()
+        self._matched = 0
+        listener = Listener(on_subscription_matched=self._on_matched)
+        dds_topic = node._rt_ctx.topic("rt" + topic, msg_type)
+        self._reader = DataReader(node._rt_ctx.participant, dds_topic, qos=cyclone_qos(profile), listener=listener)
+        self._reader_ref = self._reader._ref
+        self._cond = ReadCondition(self._reader, _ANY_SAMPLE)
+        self._deserialize = msg_type.deserialize
+
+    @property
+    def topic(self) -> str:
+        return self.topic_name
+
+    def _on_matched(self, reader: Any, status: Any) -> None:
+        with self._cv:
+            self._matched = int(status.current_count)
+            self._cv.notify_all()
+
+    def get_publisher_count(self) -> int:
+        """Number of matched publishers."""
+        return self._matched
+
+    def wait_for_publishers(self, count: int = 1, timeout_sec: float | None = None) -> bool:
+        """Block until at least ``count`` publishers are matched (event-driven); False on timeout/shutdown."""
+        return _wait_matched(self, count, timeout_sec)
+
+    def _dispatch(self) -> int:
+        """Take what is available and call the callback once per sample, in order."""
+        batch = ddspy_take(self._reader_ref, _ANY_SAMPLE, _TAKE_BATCH)
+        if isinstance(batch, int):
+            if batch < 0:
+                raise DDSException(batch, f"take on {self.topic_name!r}")
+            return 0
+        n = 0
+        for data, info in batch:
+            if not info.valid_data:
+                continue
+            self.callback(data if self.raw else self._deserialize(data))
+            n += 1
+        return n
+
+    def destroy(self) -> bool:
+        return self._node.destroy_subscription(self)
+
+    def _delete(self) -> None:
+        _delete_entity(self._cond)
+        _delete_entity(self._reader)
+
+
+class Timer:
+    """A drift-free periodic timer: deadline ``k`` is ``start + k * period``.
+
+    When the executor gets to a timer more than one period late, the callback runs once
+    and the skipped deadlines are added to :attr:`missed` (no burst of catch-up calls).
+
+    Attributes
+    ----------
+    timer_period_ns : int
+    missed : int
+        Deadlines skipped because the executor was late.
+    calls : int
+        Callbacks run.
+    last_lateness_ns : int
+        How late [ns] the last callback started relative to its deadline.
+    """
+
+    def __init__(self, node: "Node", period_s: float, callback: Callable[[], Any]) -> None:
+        period_ns = int(round(float(period_s) * 1e9))
+        if period_ns <= 0:
+            raise ValueError(f"timer_period_sec must be > 0, got {period_s!r}")
+        self.timer_period_ns = period_ns
+        self.callback = callback
+        self._node = node
+        self.missed = 0
+        self.calls = 0
+        self.last_lateness_ns = 0
+        self._canceled = False
+        self._start_ns = time.monotonic_ns()
+        self._k = 1
+        self.next_deadline_ns = self._start_ns + period_ns
+
+    @property
+    def timer_period_sec(self) -> float:
+        return self.timer_period_ns * 1e-9
+
+    def _fire(self, now: int) -> None:
+        period = self.timer_period_ns
+        k_now = (now - self._start_ns) // period  # index of the latest deadline <= now
+        if k_now > self._k:
+            self.missed += k_now - self._k
+            self._k = k_now
+        self.last_lateness_ns = now - (self._start_ns + self._k * period)
+        self._k += 1
+        self.next_deadline_ns = self._start_ns + self._k * period
+        self.calls += 1
+        self.callback()
+
+    def cancel(self) -> None:
+        self._canceled = True
+
+    def is_canceled(self) -> bool:
+        return self._canceled
+
+    def reset(self) -> None:
+        """Restart the period from now (and un-cancel)."""
+        self._canceled = False
+        self._start_ns = time.monotonic_ns()
+        self._k = 1
+        self.next_deadline_ns = self._start_ns + self.timer_period_ns
+        self._node._rt_ctx.wake()
+
+    def is_ready(self) -> bool:
+        return not self._canceled and time.monotonic_ns() >= self.next_deadline_ns
+
+    def time_until_next_call(self) -> int | None:
+        """Nanoseconds until the next deadline (None if canceled)."""
+        return None if self._canceled else self.next_deadline_ns - time.monotonic_ns()
+
+    def destroy(self) -> bool:
+        return self._node.destroy_timer(self)
+
+

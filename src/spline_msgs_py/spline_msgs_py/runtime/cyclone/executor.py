@@ -1,0 +1,226 @@
+"""Single-threaded WaitSet executor of the Cyclone adapter (see the package docstring)."""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any, Callable
+
+from cyclonedds.core import DDSException, Entity, ReadCondition, WaitSet
+
+from . import context as _context_mod
+from .context import _MAX_WAIT_NS, _require_context, _set_timer_slack_1ns
+from .entities import Subscription, Timer
+from .node import Node
+
+__all__ = ["SingleThreadedExecutor", "get_global_executor", "spin", "spin_once", "spin_until"]
+
+_global_executor: "SingleThreadedExecutor | None" = None
+
+
+# ============================================================================ executor
+class _WakeupEstimator:
+    """Online estimate of how late a timed wait wakes, to start the final spin early enough."""
+
+    def __init__(self) -> None:
+        self.mean_ns = 50_000.0
+        self.dev_ns = 25_000.0
+
+    def record(self, overshoot_ns: int) -> None:
+        o = min(max(float(overshoot_ns), 0.0), 2_000_000.0)
+        self.mean_ns += (o - self.mean_ns) / 32.0
+        self.dev_ns += (abs(o - self.mean_ns) - self.dev_ns) / 32.0
+
+    @property
+    def margin_ns(self) -> int:
+        # capped: longer overshoots are preemptions, which a longer busy-wait would not fix but
+        # would turn into a CPU hog on a loaded host
+        return int(min(max(self.mean_ns + 4.0 * self.dev_ns + 20_000.0, 50_000.0), 300_000.0))
+
+
+class SingleThreadedExecutor:
+    """Runs the callbacks of its nodes in one thread, in event order (see the module docstring)."""
+
+    def __init__(self, *, context: Any = None) -> None:
+        self._rt_ctx = _require_context("SingleThreadedExecutor()")
+        self._nodes: list[Node] = []
+        self._ws = WaitSet(self._rt_ctx.participant)
+        self._ws.attach(self._rt_ctx.guard)
+        self._attached: dict[Subscription, ReadCondition] = {}
+        self._rt_subs: list[Subscription] = []
+        self._rt_timers: list[Timer] = []
+        self._gen: tuple[Any, ...] | None = None
+        self._wake = _WakeupEstimator()
+        self._thread: int | None = None
+        self._rt_ctx.executors.add(self)
+
+    @property
+    def wakeup_margin_ns(self) -> int:
+        """Current lead [ns] with which a timed wait ends before a timer deadline."""
+        return self._wake.margin_ns
+
+    def add_node(self, node: Node) -> bool:
+        if node in self._nodes:
+            return False
+        self._nodes.append(node)
+        self._gen = None
+        return True
+
+    def remove_node(self, node: Node) -> None:
+        if node in self._nodes:
+            self._nodes.remove(node)
+            self._gen = None
+
+    def get_nodes(self) -> list[Node]:
+        return list(self._nodes)
+
+    def _safe_detach(self, cond: Entity) -> None:
+        try:
+            self._ws.detach(cond)
+        except DDSException:
+            self._ws.attached = [v for v in self._ws.attached if v[0] is not cond]
+
+    def _detach_stale(self) -> None:
+        live = {s for n in self._nodes for s in n._rt_subs}
+        for sub in [s for s in self._attached if s not in live]:
+            self._safe_detach(self._attached.pop(sub))
+        self._gen = None
+
+    def _sync(self) -> None:
+        gen = tuple((id(n), n._rt_generation) for n in self._nodes)
+        if gen == self._gen:
+            return
+        self._detach_stale()
+        subs = [s for n in self._nodes for s in n._rt_subs]
+        for sub in subs:
+            if sub not in self._attached:
+                self._ws.attach(sub._cond)
+                self._attached[sub] = sub._cond
+        self._rt_subs = subs
+        self._rt_timers = [t for n in self._nodes for t in n._rt_timers]
+        for node in self._nodes:
+            if not node._rt_overrides_checked:
+                node.check_parameter_overrides()
+        self._gen = gen
+
+    def _next_timer(self) -> Timer | None:
+        best = None
+        for t in self._rt_timers:
+            if not t._canceled and (best is None or t.next_deadline_ns < best.next_deadline_ns):
+                best = t
+        return best
+
+    def _fire_due(self) -> None:
+        now = time.monotonic_ns()
+        due = sorted((t for t in self._rt_timers if not t._canceled and t.next_deadline_ns <= now),
+                     key=lambda t: t.next_deadline_ns)
+        for t in due:
+            t._fire(time.monotonic_ns())
+
+    def _dispatch_readers(self) -> int:
+        n = 0
+        for sub in self._rt_subs:
+            n += sub._dispatch()
+        return n
+
+    def spin_once(self, timeout_sec: float | None = None) -> None:
+        """Wait for work (data, a timer deadline, shutdown) for at most ``timeout_sec`` and do it."""
+        thread = threading.get_ident()
+        if thread != self._thread:
+            _set_timer_slack_1ns()
+            self._thread = thread
+        self._sync()
+        ctx = self._rt_ctx
+        end = None if timeout_sec is None else time.monotonic_ns() + max(0, int(timeout_sec * 1e9))
+        while ctx.ok():
+            now = time.monotonic_ns()
+            timer = self._next_timer()
+            if timer is not None and timer.next_deadline_ns <= now:
+                self._fire_due()
+                return
+            limit, aim_timer = end, False
+            lead = 0
+            if timer is not None:
+                lead = min(self._wake.margin_ns, timer.timer_period_ns // 4)
+                coarse = timer.next_deadline_ns - lead
+                if limit is None or coarse < limit:
+                    limit, aim_timer = coarse, True
+            wait = _MAX_WAIT_NS if limit is None else min(_MAX_WAIT_NS, limit - now)
+            triggered = 0
+            if wait > 0:
+                triggered = self._ws.wait(wait)
+                if triggered == 0 and aim_timer and wait == limit - now:
+                    self._wake.record(time.monotonic_ns() - limit)
+            if triggered and ctx.guard.read():
+                ctx.guard.take()
+                if not ctx.ok():
+                    return
+                self._sync()
+            if triggered and self._dispatch_readers():
+                return
+            now = time.monotonic_ns()
+            timer = self._next_timer()
+            if (timer is not None and now >= timer.next_deadline_ns - lead
+                    and (end is None or timer.next_deadline_ns <= end)):
+                deadline = timer.next_deadline_ns
+                while time.monotonic_ns() < deadline:
+                    pass  # busy-wait: sched_yield() could hand the core away for a whole slice
+                self._fire_due()
+                return
+            if end is not None and now >= end:
+                return
+
+    def spin(self) -> None:
+        """Run until :func:`ok` is false (SIGINT/SIGTERM or :func:`shutdown`)."""
+        while self._rt_ctx.ok():
+            self.spin_once(None)
+
+    def spin_until(self, predicate: Callable[[], bool], timeout_sec: float | None = None) -> bool:
+        """Spin until ``predicate()`` is true; False on timeout or shutdown."""
+        end = None if timeout_sec is None else time.monotonic() + timeout_sec
+        while self._rt_ctx.ok():
+            if predicate():
+                return True
+            remaining = None if end is None else end - time.monotonic()
+            if remaining is not None and remaining <= 0:
+                return False
+            self.spin_once(remaining)
+        return predicate()
+
+    def shutdown(self, timeout_sec: float | None = None) -> bool:
+        for node in list(self._nodes):
+            self.remove_node(node)
+        self._rt_ctx.executors.discard(self)
+        return True
+
+
+def get_global_executor() -> SingleThreadedExecutor:
+    """The executor behind the module-level :func:`spin` / :func:`spin_once`."""
+    global _global_executor
+    if _global_executor is None or _global_executor._rt_ctx is not _context_mod._context:
+        _global_executor = SingleThreadedExecutor()
+    return _global_executor
+
+
+def spin(node: Node, executor: SingleThreadedExecutor | None = None) -> None:
+    """Run ``node``'s callbacks until shutdown (returns on SIGINT/SIGTERM)."""
+    executor = executor or get_global_executor()
+    executor.add_node(node)
+    executor.spin()
+
+
+def spin_once(node: Node, *, executor: SingleThreadedExecutor | None = None,
+              timeout_sec: float | None = None) -> None:
+    """Wait at most ``timeout_sec`` for work on ``node`` and do it."""
+    executor = executor or get_global_executor()
+    executor.add_node(node)
+    executor.spin_once(timeout_sec)
+
+
+def spin_until(node: Node, predicate: Callable[[], bool], timeout_sec: float | None = None,
+               executor: SingleThreadedExecutor | None = None) -> bool:
+    """Spin ``node`` until ``predicate()`` holds (True) or the timeout/shutdown (False)."""
+    executor = executor or get_global_executor()
+    executor.add_node(node)
+    return executor.spin_until(predicate, timeout_sec)
+

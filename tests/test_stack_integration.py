@@ -1,0 +1,303 @@
+"""The node stack as real processes on loopback DDS: lockstep equals in-process, rates, recording
+completeness, replay, bad-input rejection, controller death and return, SIGINT and kill -9.
+
+Every test runs on its own ROS_DOMAIN_ID so concurrent runs do not see each other, and
+synchronises on events (READY lines, observed messages, process exits), not on sleeps.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import queue
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from spline_msgs_py.bag import read_messages, recover, summary
+from spline_msgs_py.msg import deserialize
+from spline_plant.scenario import load_scenario
+from spline_stack.launch import NodeProcess, launch
+from spline_stack.replay import replay_controller
+from spline_stack.simulate import run_scenario
+
+HELPERS = Path(__file__).parent / "helpers"
+SCN = "intro_spline_adaptive"
+_domain = iter(range(150 + os.getpid() % 50, 232))
+
+
+@pytest.fixture(autouse=True)
+def own_domain(monkeypatch):
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(next(_domain)))
+    monkeypatch.setenv("PYTHONUNBUFFERED", "1")
+
+
+class Proc:
+    """A helper process whose stdout JSON lines are queued."""
+
+    def __init__(self, args: list[str]):
+        self.p = subprocess.Popen([sys.executable, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                  text=True, env=dict(os.environ))
+        self.q: queue.Queue = queue.Queue()
+        threading.Thread(target=self._pump, daemon=True).start()
+
+    def _pump(self):
+        for line in self.p.stdout:
+            try:
+                self.q.put(json.loads(line))
+            except json.JSONDecodeError:
+                pass
+
+    def wait_for(self, pred, timeout=60.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            try:
+                ev = self.q.get(timeout=0.2)
+            except queue.Empty:
+                if self.p.poll() is not None:
+                    raise AssertionError(f"helper exited: {self.p.stderr.read()[-2000:]}")
+                continue
+            if pred(ev):
+                return ev
+        raise AssertionError("event not seen in time")
+
+    def stop(self):
+        if self.p.poll() is None:
+            self.p.send_signal(signal.SIGINT)
+            try:
+                self.p.wait(10)
+            except subprocess.TimeoutExpired:
+                self.p.kill()
+
+
+def observer(*topics: str) -> Proc:
+    p = Proc([str(HELPERS / "stack_observer.py"), *topics])
+    p.wait_for(lambda e: e.get("ready"))
+    return p
+
+
+def states(bag: Path) -> np.ndarray:
+    """The plant's own state messages (its layout label, its length, finite): injected ones are
+    recorded too, and filtered out here."""
+    rows, label = [], None
+    for m in read_messages(bag, ["/plant/state"]):
+        msg = deserialize(m.data, m.type_name)
+        if not msg.layout.dim:
+            continue
+        lab = msg.layout.dim[0].label
+        if label is None and lab.startswith("t[s],x."):
+            label = lab
+        data = list(msg.data)
+        if lab == label and len(data) == len(lab.split(",")) and np.all(np.isfinite(data)):
+            rows.append(data)
+    return np.array(rows)
+
+
+def in_bag_counts(bag: Path) -> dict[str, int]:
+    return {k: v.message_count for k, v in summary(bag).topics.items()}
+
+
+def test_lockstep_networked_run_equals_in_process_and_every_message_is_recorded(tmp_path):
+    bag = tmp_path / "lock"
+    res = launch(SCN, mode="lockstep", duration=1.0, bag=bag)
+    assert res["returncodes"] == {"recorder": 0, "reference": 0, "controller": 0, "plant": 0}
+    A = states(bag)
+    ref = run_scenario(dataclasses.replace(load_scenario(SCN), duration=1.0))
+    assert A.shape == (1001, 3)
+    np.testing.assert_array_equal(A[:, 0], ref.t)  # exact sample times
+    assert np.max(np.abs(A[:, 1] - ref.x[:, 0])) <= 1e-9
+    # every published message is recorded: the nodes' own counters against the bag
+    counts = in_bag_counts(bag)
+    plant = res["plant"]
+    assert counts["/plant/state"] == plant["states_published"] == 1001
+    assert counts["/clock"] == plant["states_published"]
+    diag = {}
+    for m in read_messages(bag, ["/controller/diagnostics", "/reference/diagnostics"]):
+        msg = deserialize(m.data, m.type_name)
+        names = msg.layout.dim[0].label.split(",")
+        diag[m.topic] = {n.split("[")[0].removeprefix("diag."): v for n, v in zip(names, msg.data)}
+    assert counts["/controller/command"] == diag["/controller/diagnostics"]["commands_published"] == 1001
+    assert counts["/reference"] == diag["/reference/diagnostics"]["references_published"]
+    assert plant["deadline_misses"] == 0 and plant["safe_steps"] == 0
+    # controller replay: the regression check reproduces every recorded command exactly
+    rep = replay_controller(bag)
+    assert rep["compared"] == 1001 and rep["max_abs_diff"] == 0.0
+
+
+def test_realtime_topic_rate_and_commands_on_time(tmp_path):
+    bag = tmp_path / "rt"
+    res = launch(SCN, mode="realtime", duration=2.0, rate_hz=200.0, bag=bag)
+    plant = res["plant"]
+    assert plant["steps"] == 2000 and plant["states_published"] == 2001
+    t_log = np.array([m.log_time_ns for m in read_messages(bag, ["/plant/state"])]) / 1e9
+    period = np.diff(t_log)
+    # 200 Hz: the median period is 5 ms (loose bound: a loaded 2-core CI machine), and the run
+    # takes its nominal 2000 periods' worth of wall time
+    assert abs(np.median(period) - 0.005) < 0.0005
+    assert abs((t_log[-1] - t_log[0]) - 2000 * 0.005) < 0.5
+    # misses are a load figure (bench/loop.py reports them); here only: the loop is not starved
+    assert plant["deadline_misses"] <= 0.2 * plant["steps"]
+
+
+def start_launch(tmp_path: Path, name: str, *args: str) -> tuple[subprocess.Popen, Path]:
+    bag = tmp_path / name
+    p = subprocess.Popen([sys.executable, "-m", "spline_stack.cli", "launch", SCN, *args, "--bag", str(bag)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+    for line in p.stderr:  # event: the launcher reports the plant is running
+        if line.startswith("RUNNING"):
+            break
+    threading.Thread(target=p.stderr.read, daemon=True).start()
+    return p, bag
+
+
+@pytest.mark.parametrize("kind", ["wrong_length", "nonfinite", "bad_label", "no_layout"])
+def test_bad_messages_on_every_input_topic_are_rejected_and_counted(tmp_path, kind):
+    from spline_plant.nodes.common import layouts_for
+
+    scn = load_scenario(SCN)
+    lay = layouts_for(scn.build_plant(), 1)
+    launcher, bag = start_launch(tmp_path, kind, "--mode", "lockstep", "--duration", "60")
+    obs = observer("/plant/diagnostics", "/controller/diagnostics", "/reference/diagnostics")
+    # (topic, layout, subscribers to wait for: the node(s) under attack plus the recorder)
+    targets = (("/controller/command", lay.command, 2), ("/plant/state", lay.state, 3), ("/reference", lay.reference, 2))
+    injectors = [Proc([str(HELPERS / "injector.py"), topic, kind, "30", "100", layout.label, str(len(layout.names)),
+                       str(subs)]) for topic, layout, subs in targets]
+    for inj in injectors:
+        assert "sent" in inj.wait_for(lambda e: "sent" in e or "error" in e)
+    # events: each node's counters show every injected message rejected
+    need = {"/plant/diagnostics": 30, "/controller/diagnostics": 60, "/reference/diagnostics": 30}
+    seen = {}
+
+    def enough(e):
+        if "diag" in e:
+            seen[e["topic"]] = e["diag"]
+        return all(seen.get(t, {}).get("rejected_total", 0) >= n for t, n in need.items())
+
+    obs.wait_for(enough)
+    plant_steps = seen["/plant/diagnostics"]["steps"]
+    obs.stop()
+    for inj in injectors:
+        inj.stop()
+    launcher.send_signal(signal.SIGINT)
+    assert launcher.wait(60) == 0
+    reasons = {"wrong_length": "wrong_length", "nonfinite": "non_finite", "bad_label": "label_mismatch",
+               "no_layout": "malformed_layout"}
+    assert any(reasons[kind] in k for k in seen["/plant/diagnostics"]), seen["/plant/diagnostics"]
+    # the loop kept running during the attack, and it is still exactly the in-process run
+    A = states(bag)
+    _, first = np.unique(A[:, 0], return_index=True)  # lockstep retransmissions repeat a sample
+    A = A[np.sort(first)]
+    assert len(A) > plant_steps > 100
+    ref = run_scenario(dataclasses.replace(scn, duration=round((len(A) - 1) * scn.dt, 6)))
+    assert np.max(np.abs(A[:, 1] - ref.x[:, 0])) <= 1e-9
+
+
+def test_plant_applies_safe_command_when_controller_dies_and_resumes_with_a_new_one(tmp_path):
+    bag = tmp_path / "death"
+    events = {}
+
+    def chaos(procs):
+        def run():
+            obs = observer("/plant/diagnostics", "/controller/command:50")
+            try:
+                first = obs.wait_for(lambda e: e.get("topic") == "/controller/command" and e["n"] > 200)
+                ctl = next(p for p in procs if p.name == "controller")
+                ctl.proc.kill()  # kill -9
+                events["killed"] = True
+                obs.wait_for(lambda e: e.get("topic") == "/plant/diagnostics" and e["diag"]["safe_steps"] > 0)
+                new = NodeProcess.start("controller", {
+                    "scenario": str(Path(load_scenario(SCN).source).resolve()), "mode": "realtime",
+                    "duration": 6.0, "rate_hz": 1000.0}, dict(os.environ), None)
+                procs.insert(2, new)
+                # event: commands flow again (the observer's count goes on past the old one)
+                obs.wait_for(lambda e: e.get("topic") == "/controller/command" and e["n"] > first["n"] + 100)
+                events["resumed"] = True
+            finally:
+                obs.stop()
+        threading.Thread(target=run, daemon=True).start()
+
+    res = launch(SCN, mode="realtime", duration=6.0, rate_hz=1000.0, bag=bag, on_started=chaos)
+    assert events.get("killed") and events.get("resumed")
+    plant = res["plant"]
+    assert plant["steps"] == 6000 and plant["safe_steps"] > 0
+    # after the new controller started, commands arrive on time again: the last second is clean
+    cmds = np.array([deserialize(m.data, m.type_name).data[0] for m in read_messages(bag, ["/controller/command"])])
+    assert cmds.max() >= 6.0 - 1.0
+    # during the outage the plant held exactly the safe command u = 0: x_{k+1} = RK4(x_k, 0)
+    from spline_plant.models import make_model
+
+    A = states(bag)
+    have = set(np.round(cmds, 9))
+    plant_model = make_model("scalar_affine")
+    missing = [k for k in range(len(A) - 1) if round(A[k, 0], 9) not in have]
+    # the outage is the longest run of consecutive samples without a command; its first
+    # command_timeout = 20 periods hold the last command (late), the rest the safe command
+    runs, cur = [], [missing[0]]
+    for k in missing[1:]:
+        if k == cur[-1] + 1:
+            cur.append(k)
+        else:
+            runs.append(cur)
+            cur = [k]
+    runs.append(cur)
+    gap = max(runs, key=len)
+    assert len(gap) > 100
+    for k in gap[25:-5]:
+        np.testing.assert_allclose(plant_model.step(0.0, A[k, 1:2], np.zeros(1), 0.001, 1), A[k + 1, 1:2], atol=1e-12)
+
+
+def test_sigint_to_launch_leaves_a_finalised_recording(tmp_path):
+    p, bag = start_launch(tmp_path, "sigint", "--mode", "realtime", "--rate", "200", "--duration", "60")
+    obs = observer("/plant/state:100")
+    obs.wait_for(lambda e: e.get("topic") == "/plant/state" and e["n"] > 200)
+    obs.stop()
+    p.send_signal(signal.SIGINT)
+    p.wait(60)
+    assert p.returncode == 0
+    s = summary(bag)
+    assert not s.unlisted_files  # nothing left for recovery
+    n = s.topics["/plant/state"].message_count
+    assert n > 200
+    from rosbags.rosbag2 import Reader
+
+    with Reader(bag) as r:
+        assert sum(1 for _ in r.messages()) == s.message_count
+    assert recover(bag).changed is False
+
+
+def test_kill_9_of_recorder_loses_at_most_the_last_second_and_recovery_repairs_it(tmp_path):
+    bag = tmp_path / "kill"
+    seen: list[float] = []
+    box = {}
+
+    def chaos(procs):
+        def run():
+            obs = observer("/plant/state")
+            try:
+                obs.wait_for(lambda e: e.get("topic") == "/plant/state" and (seen.append(e["t"]) or e["n"] > 2500))
+                rec = next(p for p in procs if p.name == "recorder")
+                rec.proc.kill()
+                box["t_kill"] = seen[-1]
+            finally:
+                obs.stop()
+        threading.Thread(target=run, daemon=True).start()
+
+    launch(SCN, mode="realtime", duration=4.0, rate_hz=1000.0, bag=bag, on_started=chaos)
+    assert "t_kill" in box
+    r = subprocess.run([sys.executable, "-m", "spline_stack.cli", "bag", "recover", str(bag)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    A = states(bag)
+    kept = set(np.round(A[:, 0], 9))
+    must = [t for t in seen if t <= box["t_kill"] - 1.0]
+    assert len(must) > 100
+    assert all(round(t, 9) in kept for t in must)
+    from rosbags.rosbag2 import Reader
+
+    with Reader(bag) as rd:
+        assert sum(1 for c, *_ in rd.messages() if c.topic == "/plant/state") == len(A)
