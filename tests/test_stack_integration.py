@@ -301,3 +301,25 @@ def test_kill_9_of_recorder_loses_at_most_the_last_second_and_recovery_repairs_i
 
     with Reader(bag) as rd:
         assert sum(1 for c, *_ in rd.messages() if c.topic == "/plant/state") == len(A)
+
+
+def test_replay_reproduces_the_recording(tmp_path):
+    src = tmp_path / "src"
+    launch(SCN, mode="lockstep", duration=0.5, bag=src)
+    dst = tmp_path / "dst"
+    scn_path = str(Path(load_scenario(SCN).source).resolve())
+    rec = NodeProcess.start("recorder", {"scenario": scn_path, "bag": str(dst)}, dict(os.environ), None)
+    rec.wait_line("READY", 60)
+    r = subprocess.run([sys.executable, "-m", "spline_stack.cli", "replay", str(src), "--rate", "2",
+                        "--wait-subscribers", "1"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    rec.stop()
+    for topic in ("/plant/state", "/reference", "/controller/command", "/clock"):
+        a = [deserialize(m.data, m.type_name) for m in read_messages(src, [topic])]
+        b = [deserialize(m.data, m.type_name) for m in read_messages(dst, [topic])]
+        assert len(a) == len(b) > 0, topic
+        assert a == b, topic  # same messages, same order, every field
+    # recorded timing, halved by --rate 2
+    ta = np.array([m.log_time_ns for m in read_messages(src, ["/plant/state"])]) / 1e9
+    tb = np.array([m.log_time_ns for m in read_messages(dst, ["/plant/state"])]) / 1e9
+    assert abs((tb[-1] - tb[0]) - (ta[-1] - ta[0]) / 2) < 0.25 * (ta[-1] - ta[0]) + 0.05
