@@ -323,3 +323,31 @@ def test_replay_reproduces_the_recording(tmp_path):
     ta = np.array([m.log_time_ns for m in read_messages(src, ["/plant/state"])]) / 1e9
     tb = np.array([m.log_time_ns for m in read_messages(dst, ["/plant/state"])]) / 1e9
     assert abs((tb[-1] - tb[0]) - (ta[-1] - ta[0]) / 2) < 0.25 * (ta[-1] - ta[0]) + 0.05
+
+
+@pytest.mark.parametrize("module", ["spline_plant.nodes.plant_node", "spline_controller.nodes.controller_node",
+                                    "spline_controller.nodes.reference_node"])
+@pytest.mark.parametrize("arg,field", [("mode:=bogus", "mode"), ("scenario:=/nonexistent/x.yaml", "scenario"),
+                                       ("duration:=0.0005", "duration")])
+def test_bad_parameter_fails_at_start_up_naming_it(module, arg, field):
+    r = subprocess.run([sys.executable, "-m", module, "--ros-args", "-p", arg], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 2
+    assert f"{field}:" in r.stderr, r.stderr
+
+
+def test_nodes_read_a_ros2_parameter_file(tmp_path):
+    params = Path(__file__).resolve().parents[1] / "src/spline_stack/config/intro_spline_adaptive.params.yaml"
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(params.read_text().replace("mode: realtime", "mode: sideways"))
+    r = subprocess.run([sys.executable, "-m", "spline_plant.nodes.plant_node", "--ros-args", "--params-file",
+                        str(bad)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "mode:" in r.stderr
+    # the shipped file is valid: the reference node starts and reports READY (no subscribers needed)
+    p = subprocess.Popen([sys.executable, "-m", "spline_controller.nodes.reference_node", "--ros-args",
+                          "--params-file", str(params)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert p.stdout.readline().startswith("READY")
+    finally:
+        p.send_signal(signal.SIGINT)
+        assert p.wait(30) == 0

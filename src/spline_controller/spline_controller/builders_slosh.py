@@ -36,7 +36,8 @@ from .builders import CONTROLLER_BUILDERS, build_approximator
 from .controllers.slosh import Feature, SlidingChannel, SlidingSplineController
 from .controllers.slosh_seed import SeedSISOController
 
-__all__ = ["resolve_feature", "build_slosh_spline", "build_sliding_controller", "build_seed_siso"]
+__all__ = ["resolve_feature", "build_slosh_spline", "build_sliding_controller", "build_seed_siso",
+           "gimbal_null_space_map"]
 
 #: rate feature of each relative-degree-2 output
 _RATE = {"theta": "theta_dot", "psi": "psi_dot", "psi_1": "psi_dot_1"}
@@ -128,6 +129,53 @@ def _v_x_source(plant, field: str):
     raise ScenarioError(field, "kinematic: this plant has no axial velocity v_x")
 
 
+def gimbal_null_space_map(F_L: float, p: float, scale: tuple[float, float, float]) -> np.ndarray:
+    """Input map ``u = (delta, F_T, M) = P v`` of the gimbal null-space rule, shape (3, 2).
+
+    ``v = (F_z, M_c)``: the lateral force ``F_T + F_L delta`` [N] and the moment about the vehicle's
+    centre of mass ``M + F_L p delta`` [N m]; every slosh model's input matrix satisfies
+    ``g_delta = F_L g_FT + F_L p g_M`` exactly, so ``g(x) u = g_FT F_z + g_M M_c`` for every ``u``
+    with these two values. Of all such ``u``, ``P v`` minimises
+    ``(delta/scale_0)^2 + (F_T/scale_1)^2 + (M/scale_2)^2``:
+    ``delta = c_1 F_z + c_2 M_c`` with ``c_1 = (F_L/scale_1^2)/den``, ``c_2 = (F_L p/scale_2^2)/den``,
+    ``den = 1/scale_0^2 + F_L^2/scale_1^2 + (F_L p)^2/scale_2^2``; then ``F_T = F_z - F_L delta``,
+    ``M = M_c - F_L p delta``.
+    """
+    sd, sf, sm = (float(v) for v in scale)
+    if min(sd, sf, sm) <= 0 or not all(map(math.isfinite, (sd, sf, sm))):
+        raise ValueError(f"scale: actuator scales must be finite and > 0, got {scale}")
+    den = 1.0 / sd**2 + F_L**2 / sf**2 + (F_L * p) ** 2 / sm**2
+    c1 = F_L / sf**2 / den
+    c2 = F_L * p / sm**2 / den
+    return np.array([[c1, c2], [1.0 - F_L * c1, -F_L * c2], [-F_L * p * c1, 1.0 - F_L * p * c2]])
+
+
+def _named_input_map(spec: Mapping[str, Any], plant, nv: int, field: str) -> np.ndarray:
+    rule = section(spec, "rule", field)
+    names = list(plant.inputs.names)
+    params = getattr(plant, "params", None)
+    if rule == "gimbal_null_space":
+        check_keys(spec, {"rule", "actuator_scale"}, field)
+        if names != ["delta", "F_T", "M"] or params is None or not hasattr(plant, "p"):
+            raise ScenarioError(f"{field}.rule", "gimbal_null_space needs a gimbal plant (inputs delta, F_T, M)")
+        if nv != 2:
+            raise ScenarioError(f"{field}.rule", "gimbal_null_space has two controller inputs (F_z, M_c)")
+        scale = numbers(section(spec, "actuator_scale", field), f"{field}.actuator_scale", 3)
+        try:
+            return gimbal_null_space_map(params.F_L, plant.p, tuple(scale))
+        except ValueError as exc:
+            raise ScenarioError(f"{field}.actuator_scale", str(exc)) from None
+    if rule == "siso_jet":
+        check_keys(spec, {"rule"}, field)
+        if names[-2:] != ["F_T", "M"] or params is None or nv != 1:
+            raise ScenarioError(f"{field}.rule", "siso_jet maps one F_T onto a body-frame plant's (F_T, M)")
+        # The SISO model's jet acts d aft of the vehicle CM: on a body-frame model that is F_T at
+        # the CM plus M = d F_T (slosh_models.md: SISO(damped) == mimo_full with M = d F_T).
+        col = [0.0] * (len(names) - 2) + [1.0, params.d]
+        return np.array(col).reshape(-1, 1)
+    raise ScenarioError(f"{field}.rule", f"unknown {rule!r} (gimbal_null_space, siso_jet)")
+
+
 _CHANNEL_KEYS = {"output", "rate", "lam", "c_int", "k", "accel_scale", "kinematic", "robust_gain",
                  "epsilon", "f_hat", "g_hat", "bound"}
 
@@ -145,9 +193,13 @@ def build_sliding_controller(params: Mapping[str, Any], plant, scenario, field: 
     nv = len(inputs)
     if "input_map" in params:
         rows = params["input_map"]
-        if not isinstance(rows, list) or len(rows) != plant.n_inputs:
-            raise ScenarioError(f"{field}.input_map", f"expected {plant.n_inputs} rows (one per plant input)")
-        input_map = np.array([numbers(r, f"{field}.input_map[{i}]", nv) for i, r in enumerate(rows)])
+        if isinstance(rows, Mapping):
+            input_map = _named_input_map(rows, plant, nv, f"{field}.input_map")
+        else:
+            if not isinstance(rows, list) or len(rows) != plant.n_inputs:
+                raise ScenarioError(f"{field}.input_map", f"expected {plant.n_inputs} rows (one per plant input) "
+                                    "or a rule {rule: gimbal_null_space | siso_jet, ...}")
+            input_map = np.array([numbers(r, f"{field}.input_map[{i}]", nv) for i, r in enumerate(rows)])
     else:
         if inputs != list(plant.inputs.names):
             raise ScenarioError(f"{field}.inputs", f"{inputs} are not the plant's inputs "

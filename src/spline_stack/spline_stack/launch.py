@@ -107,6 +107,18 @@ class NodeProcess:
         return None
 
 
+def _cpu(p: NodeProcess) -> float | None:
+    for line in reversed(p.output):
+        if line.startswith("{") and "cpu_s" in line:
+            d = json.loads(line)
+            for v in d.values():
+                if isinstance(v, dict) and "cpu_s" in v:
+                    return float(v["cpu_s"])
+            if "recorder_cpu_s" in d:
+                return float(d["recorder_cpu_s"])
+    return None
+
+
 def launch(
     scenario: str, *, mode: str = "realtime", duration: float = 0.0, bag: Path | None = None,
     rate_hz: float = 0.0, log_dir: Path | None = None, startup_timeout: float = 60.0,
@@ -171,6 +183,7 @@ def launch(
         "plant": next((p.result("plant_done") for p in procs if p.name == "plant"), None),
         "recorder": next((p.result("recorder_done") for p in procs if p.name == "recorder"), None),
         "returncodes": {p.name: p.proc.returncode for p in procs},
+        "cpu_s": {p.name: _cpu(p) for p in procs},
         "logs": str(log_dir),
     }
     return result

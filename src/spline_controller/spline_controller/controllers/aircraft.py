@@ -298,6 +298,7 @@ class JetInverseCompensator:
         self._sign = 1.0 if law_signs == "derived" else -1.0
         self.freeze_when_saturated = bool(freeze_when_saturated)
         self.drive_limit_on_saturation = bool(drive_limit_on_saturation)
+        self.freeze_mode = "always"
         self._gb = list(spec.gamma_beta)
         self._blo, self._bhi = list(spec.beta_lower), list(spec.beta_upper)
         self.reset()
@@ -367,8 +368,16 @@ class JetInverseCompensator:
         th_n = self.n_hat._w[idx]
         self.slope = float(th_n @ dphi)
         self.u_hat = float(th_n @ phi)
-        if (self.freeze_when_saturated and self.saturated) or not math.isfinite(s):
+        if not math.isfinite(s):
             return False
+        if self.saturated and self.freeze_when_saturated:
+            fm = self.freeze_mode
+            if fm == "always":
+                return False
+            if fm == "at_limit":
+                env = self.envelope
+                if (self.saturated > 0 and self.v_raw >= env.v_max) or (self.saturated < 0 and self.v_raw <= env.v_min):
+                    return False
         sg = self._sign
         kappa = self.slope if self.spec.kappa_min <= 0 else max(self.slope, self.spec.kappa_min)
         om = self.omega()  # Omega at the estimates of this sample (explicit Euler)

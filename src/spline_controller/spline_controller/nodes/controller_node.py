@@ -7,7 +7,9 @@ messages are rejected, counted and logged (throttled); the loop goes on.
 """
 from __future__ import annotations
 
+import json
 import sys
+import time
 
 import numpy as np
 
@@ -99,7 +101,10 @@ class ControllerNode(runtime.Node):
 
     def destroy_node(self) -> None:
         try:
+            if not hasattr(self, "diag"):  # start-up failed half-way: nothing to report
+                return
             self.publish_diagnostics()
+            print(json.dumps({"controller_done": {"cpu_s": time.process_time()}}), flush=True)
         finally:
             super().destroy_node()
 

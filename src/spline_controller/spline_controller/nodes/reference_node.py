@@ -7,7 +7,9 @@ when the next state reaches the controller. Times are exact sample times ``k dt`
 """
 from __future__ import annotations
 
+import json
 import sys
+import time
 
 from spline_msgs_py import runtime, topics
 from spline_plant.nodes.common import (
@@ -60,7 +62,10 @@ class ReferenceNode(runtime.Node):
 
     def destroy_node(self) -> None:
         try:
+            if not hasattr(self, "diag"):  # start-up failed half-way: nothing to report
+                return
             self.publish_diagnostics()
+            print(json.dumps({"reference_done": {"cpu_s": time.process_time()}}), flush=True)
         finally:
             super().destroy_node()
 

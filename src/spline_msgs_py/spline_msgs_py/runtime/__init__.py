@@ -59,7 +59,7 @@ if BACKEND == "rclpy":  # pragma: no cover - rclpy is not installable on the dev
         init, ok, shutdown, spin, spin_once, spin_until, try_shutdown,
     )
 else:
-    from .cyclone import (  # noqa: F401  (Publisher, Subscription, Timer: for type hints)
+    from .cyclone import (
         Node, Publisher, SingleThreadedExecutor, Subscription, Timer, get_default_context, get_global_executor,
         init, ok, shutdown, spin, spin_once, spin_until, try_shutdown,
     )
@@ -73,6 +73,8 @@ __all__ = [
     "ParameterNotDeclared", "ParameterAlreadyDeclared", "ParameterTypeError", "ParameterReadOnly",
     "ParameterRejected", "UnknownParameter", "ParamsFileError",
 ]
+if BACKEND == "cyclone":
+    __all__ += ["Publisher", "Subscription", "Timer", "get_default_context"]
 
 
 def run(node_factory: Callable[[], Any], args: Sequence[str] | None = None) -> int:

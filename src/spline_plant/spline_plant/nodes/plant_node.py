@@ -11,6 +11,8 @@ import json
 import sys
 import time
 
+import numpy as np
+
 from spline_msgs_py import runtime, topics
 from spline_msgs_py.msg import Clock, Time
 
@@ -53,6 +55,10 @@ class PlantNode(runtime.Node):
         self.timer = self.create_timer(period, self.on_timer)
         self.create_timer(0.5, lambda: self.started and self.diag.publish(self.stepper.t, self.counters()))
         self._wait_started = time.monotonic()
+        self._sent_at = 0.0
+        self._lat = np.empty(self.stepper.cfg.n_steps + 1)
+        self._lat_n = 0
+        self._t_first = 0.0
         self._last_progress = time.monotonic()
 
     # -- helpers ---------------------------------------------------------------------------------
@@ -65,7 +71,7 @@ class PlantNode(runtime.Node):
         values = list(st.x) + list(st.output())
         self.state_pub.publish(encode(self.layouts.state, t, values))
         self.published += 1
-        self._last_progress = time.monotonic()
+        self._last_progress = self._sent_at = time.monotonic()
 
     def counters(self) -> dict[str, float]:
         c = dict(self.stepper.counters)
@@ -78,7 +84,15 @@ class PlantNode(runtime.Node):
 
     def finish(self) -> None:
         self.diag.publish(self.stepper.t, self.counters())
-        print(json.dumps({"plant_done": self.counters()}), flush=True)
+        report = self.counters()
+        lat = self._lat[: self._lat_n] * 1e3
+        if lat.size:
+            report.update(latency_ms_p50=float(np.percentile(lat, 50)), latency_ms_p99=float(np.percentile(lat, 99)),
+                          latency_ms_max=float(lat.max()))
+        wall = time.monotonic() - self._t_first
+        report.update(wall_s=wall, steps_per_s=self.stepper.counters["steps"] / wall if wall > 0 else 0.0,
+                      cpu_s=time.process_time())
+        print(json.dumps({"plant_done": report}), flush=True)
         self.timer.cancel()
         runtime.try_shutdown()
 
@@ -91,6 +105,7 @@ class PlantNode(runtime.Node):
                 self.finish()
             return False
         self.started = True
+        self._t_first = time.monotonic()
         self.publish_sample()  # x_0 at t_0
         return True
 
@@ -117,6 +132,9 @@ class PlantNode(runtime.Node):
         if got is None:
             return
         t, u = got
+        if t == self.stepper.t and self._lat_n < len(self._lat):  # state-to-command latency
+            self._lat[self._lat_n] = time.monotonic() - self._sent_at
+            self._lat_n += 1
         self.stepper.command(t, u)
         if self.cfg.mode == "lockstep" and self.started and not self.stepper.done and self.stepper.has_current_command():
             self.step_and_publish()

@@ -80,7 +80,7 @@ class RecorderNode(runtime.Node):
         except Exception:  # noqa: BLE001 - shutting down; finalising the bag matters more
             pass
         self.writer.finish()
-        print(json.dumps({"recorder_done": self.counts}), flush=True)
+        print(json.dumps({"recorder_done": self.counts, "recorder_cpu_s": time.process_time()}), flush=True)
         super().destroy_node()
 
 
