@@ -49,8 +49,9 @@ def test_intro_examples_order_adaptive_beats_prior_beats_none():
     assert fixed < 0.5 * prior
 
 
-def test_adaptive_fg_beats_its_frozen_twin():
-    assert _settled("adaptive_fg") < 0.5 * _settled("adaptive_fg_frozen")
+@pytest.mark.parametrize("name", ["adaptive_fg", "adaptive_fg_slow", "intro_spline_adaptive"])
+def test_adaptive_scalar_scenario_beats_its_frozen_twin(name):
+    assert _settled(name) < 0.5 * _settled(f"{name}_frozen")
 
 
 def _base():
