@@ -243,6 +243,31 @@ def test_node_spinning_exits_zero_and_quietly_on_sigterm_and_sigint():
             assert node.stderr == ""
 
 
+def test_after_sigint_spin_once_drains_received_samples_without_blocking():
+    # what a recorder's destroy_node relies on: data already received is still delivered
+    code = textwrap.dedent("""
+        import os, signal, time
+        from spline_msgs_py import msg, runtime
+        runtime.init([])
+        node = runtime.Node("drain")
+        got = []
+        node.create_subscription(msg.Int64, "/test/drain", lambda m: got.append(m.data), 10)
+        pub = node.create_publisher(msg.Int64, "/test/drain", 10)
+        assert pub.wait_for_subscriptions(1, 10.0)
+        for k in range(5):
+            pub.publish(msg.Int64(data=-k))   # same participant: delivered during write
+        os.kill(os.getpid(), signal.SIGINT)
+        assert not runtime.ok()
+        t0 = time.monotonic()
+        runtime.spin_once(node, timeout_sec=5.0)
+        print("GOT", got, time.monotonic() - t0 < 1.0)
+        runtime.shutdown()
+        """)
+    r = run_code(code, env=isolated_env())
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "GOT [0, -1, -2, -3, -4] True"
+
+
 def test_topic_table_topics_refuse_other_reliability_durability_or_type():
     code = textwrap.dedent("""
         from spline_msgs_py import runtime, topics, msg
@@ -544,3 +569,17 @@ def test_rclpy_backend_wrapper_against_a_stand_in_rclpy(tmp_path):
     r = run_code(code, env=env)
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == ["TYPEERROR", "UNKNOWN", "MISMATCH", "OK"]
+
+
+def test_logger_throttles_per_call_site_and_formats_like_rcutils():
+    from spline_msgs_py.runtime import _log
+
+    lines: list[str] = []
+    log = _log.Logger("plant", sink=lines.append)
+    for _ in range(5):
+        log.warn("late", throttle_duration_sec=60.0)  # one call site: printed once per minute
+        log.info("every time")
+        log.debug("hidden at INFO")
+        log.error("once only", once=True)
+    assert [line.split("]: ")[1] for line in lines] == ["late", "every time", "once only"] + ["every time"] * 4
+    assert lines[0].startswith("[WARN] [") and "] [plant]: late" in lines[0]

@@ -1,1 +1,5 @@
 """spline_msgs_py."""
+
+from .convert import MessageRejected, SplineMsgsError
+
+__all__ = ["SplineMsgsError", "MessageRejected"]

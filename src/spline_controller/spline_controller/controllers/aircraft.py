@@ -298,7 +298,7 @@ class JetInverseCompensator:
         self._sign = 1.0 if law_signs == "derived" else -1.0
         self.freeze_when_saturated = bool(freeze_when_saturated)
         self.drive_limit_on_saturation = bool(drive_limit_on_saturation)
-        self.freeze_mode = "always"
+        self.freeze_mode = "at_limit"
         self._gb = list(spec.gamma_beta)
         self._blo, self._bhi = list(spec.beta_lower), list(spec.beta_upper)
         self.reset()

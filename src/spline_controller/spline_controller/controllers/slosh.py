@@ -53,6 +53,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..adaptation import AdaptiveBound, AdaptiveSpline
 from .base import ControllerBase
+from .slosh_bank import SplineBank
 
 FloatArray = NDArray[np.float64]
 
@@ -289,6 +290,39 @@ class SlidingSplineController(ControllerBase):
         self.theta_dot = theta_dot
         self.adapt = bool(adapt)
 
+        # ---- the live estimates: one bank, shared basis evaluations (the AdaptiveSpline objects
+        # are the validated templates; see estimates() / sync_templates())
+        members: list[tuple[AdaptiveSpline, tuple[int, ...]]] = []
+        self._fm: list[int] = []   # bank index of f_hat_i, or -1 (fixed)
+        self._gm: list[list[int]] = []
+        for f, fi in zip(self.f_hat, self._f_in):
+            if isinstance(f, AdaptiveSpline):
+                members.append((f, fi))
+                self._fm.append(len(members) - 1)
+            else:
+                self._fm.append(-1)
+        for row, rin in zip(self.g_hat, self._g_in):
+            idx_row = []
+            for g, gi in zip(row, rin):
+                if isinstance(g, AdaptiveSpline):
+                    members.append((g, gi))
+                    idx_row.append(len(members) - 1)
+                else:
+                    idx_row.append(-1)
+            self._gm.append(idx_row)
+        self.bank = SplineBank(members)
+        self._fconst = [0.0 if isinstance(f, AdaptiveSpline) else float(f) for f in self.f_hat]
+        self._gconst = [[0.0 if isinstance(g, AdaptiveSpline) else float(g) for g in row] for row in self.g_hat]
+        # signal of member m = s[channel] * (1 for f, v[j] for g_ij)
+        self._sig_map: list[tuple[int, int]] = [(0, -1)] * len(members)
+        for i, m in enumerate(self._fm):
+            if m >= 0:
+                self._sig_map[m] = (i, -1)
+        for i, row in enumerate(self._gm):
+            for j, m in enumerate(row):
+                if m >= 0:
+                    self._sig_map[m] = (i, j)
+
         # ---- hot-path tables (plain Python: 1-3 channels, 1-3 inputs)
         self._feat = [(f.plus, f.other, f.sign) for f in self.features]
         self._simple_feat = all(o < 0 for _, o, _ in self._feat)
@@ -324,8 +358,7 @@ class SlidingSplineController(ControllerBase):
                 "damped allocation (g_floor=%g) and each such sample counted", self.g_floor)
 
     def reset_state(self) -> None:
-        for a in self._all_approx():
-            a.reset()
+        self.bank.reset()
         for b in self.bounds:
             if b is not None:
                 b.reset()
@@ -338,20 +371,7 @@ class SlidingSplineController(ControllerBase):
         self._v = [0.0] * self.n_virtual
         self.counters.update({"singular_allocation": 0, "saturated": 0})
 
-    def _all_approx(self) -> list[AdaptiveSpline]:
-        out = [a for a in self.f_hat if isinstance(a, AdaptiveSpline)]
-        out += [g for row in self.g_hat for g in row if isinstance(g, AdaptiveSpline)]
-        return out
-
     # ------------------------------------------------------------------ evaluation helpers
-    @staticmethod
-    def _eval(a: Approx, z: list[float], idx: tuple[int, ...]) -> float:
-        if not isinstance(a, AdaptiveSpline):
-            return a
-        if len(idx) == 1:
-            return a(z[idx[0]])
-        return a(np.array([z[i] for i in idx]))
-
     def features_of(self, x: FloatArray) -> list[float]:
         """Feature values ``z`` at state ``x`` (list of floats)."""
         xl = x.tolist()
@@ -412,13 +432,19 @@ class SlidingSplineController(ControllerBase):
 
     # ------------------------------------------------------------------ control law
     def compute(self, t: float, dt: float, x: FloatArray, r: FloatArray) -> FloatArray:
-        z = self.features_of(x)
+        xl = x.tolist()
+        if self._simple_feat:
+            z = [xl[p] for p, _, _ in self._feat]
+        else:
+            z = [xl[p] if o < 0 else xl[p] + sg * xl[o] for p, o, sg in self._feat]
         rl = r.tolist()
         nv = self.n_virtual
+        vals = self.bank.evaluate(z)
         A: list[list[float]] = []
         w: list[float] = []
         s_all = self._s
         e_all = self._e
+        scale = self._scale
         for i, ch in enumerate(self.channels):
             ri = rl[ch.ref_row]
             e = z[ch.output] - ri[0]
@@ -429,9 +455,10 @@ class SlidingSplineController(ControllerBase):
                 ed = z[ch.rate] - ri[1]
                 s = ed + ch.lam * e + ch.c_int * self._int[i]
                 W = ri[2] - ch.lam * ed - ch.c_int * e
-            fh = self._eval(self.f_hat[i], z, self._f_in[i])
+            m = self._fm[i]
+            fh = vals[m] if m >= 0 else self._fconst[i]
             if ch.kinematic:
-                fh += z[self.theta_dot] * self.v_x(t, x.tolist())  # type: ignore[misc, index]
+                fh += z[self.theta_dot] * self.v_x(t, xl)  # type: ignore[misc, index]
             W -= fh + ch.k * s
             b = self.bounds[i]
             if b is not None:
@@ -439,36 +466,30 @@ class SlidingSplineController(ControllerBase):
             if ch.robust_gain:
                 W -= ch.robust_gain * math.tanh(s / ch.epsilon)
             ia = self._inv_acc[i]
-            gi = self._g_in[i]
-            grow = self.g_hat[i]
-            A.append([self._eval(grow[j], z, gi[j]) * self._scale[j] * ia for j in range(nv)])
+            gm = self._gm[i]
+            gc = self._gconst[i]
+            A.append([(vals[gm[j]] if gm[j] >= 0 else gc[j]) * scale[j] * ia for j in range(nv)])
             w.append(W * ia)
             s_all[i] = s
             e_all[i] = e
             self._fh[i] = fh
         y = self._allocate(A, w)
-        v = [y[j] * self._scale[j] for j in range(nv)]
+        v = [y[j] * scale[j] for j in range(nv)]
+        umax = self._umax
         for j in range(nv):
-            lim = self._umax[j]
+            lim = umax[j]
             if v[j] > lim or v[j] < -lim:
                 v[j] = lim if v[j] > 0 else -lim
                 self.counters["saturated"] += 1
                 self._log.warning("saturated", f"t={t}: command {j} limited to +-{lim:g}")
         self._v = v
         if self.adapt:
-            # One explicit-Euler step of every law, then projection (AdaptiveSpline). The
-            # regressors were cached by the evaluations above.
-            for i in range(len(self.channels)):
-                s = s_all[i]
-                f = self.f_hat[i]
-                if isinstance(f, AdaptiveSpline):
-                    f.adapt_sigma(dt, s)
-                for j, g in enumerate(self.g_hat[i]):
-                    if isinstance(g, AdaptiveSpline):
-                        g.adapt_sigma(dt, s * v[j])
-                b = self.bounds[i]
+            # One explicit-Euler step of every law, then projection, on the regressors cached by
+            # bank.evaluate above: f_hat_i with s_i, g_hat_ij with s_i v_j (the u_j factor).
+            self.bank.adapt(dt, [s_all[i] * (v[j] if j >= 0 else 1.0) for i, j in self._sig_map])
+            for i, b in enumerate(self.bounds):
                 if b is not None:
-                    b.adapt(dt, s)
+                    b.adapt(dt, s_all[i])
         for i, ch in enumerate(self.channels):
             if ch.c_int:
                 self._int[i] += dt * e_all[i]
@@ -490,20 +511,28 @@ class SlidingSplineController(ControllerBase):
     def estimates(self) -> dict[str, FloatArray | float]:
         """Current coefficient vectors (``f_<channel>``, ``g_<channel>_<j>``) and bounds (``eta_<channel>``)."""
         out: dict[str, FloatArray | float] = {}
-        for ch, f, row, b in zip(self.channels, self.f_hat, self.g_hat, self.bounds):
-            out[f"f_{ch.name}"] = f.theta if isinstance(f, AdaptiveSpline) else float(f)
-            for j, g in enumerate(row):
-                out[f"g_{ch.name}_{j}"] = g.theta if isinstance(g, AdaptiveSpline) else float(g)
+        for i, (ch, b) in enumerate(zip(self.channels, self.bounds)):
+            m = self._fm[i]
+            out[f"f_{ch.name}"] = self.bank.theta(m) if m >= 0 else self._fconst[i]
+            for j, mj in enumerate(self._gm[i]):
+                out[f"g_{ch.name}_{j}"] = self.bank.theta(mj) if mj >= 0 else self._gconst[i][j]
             if b is not None:
                 out[f"eta_{ch.name}"] = b.value
         return out
 
+    def sync_templates(self) -> None:
+        """Copy the live estimates into the ``f_hat`` / ``g_hat`` AdaptiveSpline objects."""
+        for i in range(len(self.channels)):
+            if self._fm[i] >= 0:
+                self.f_hat[i].theta = self.bank.theta(self._fm[i])  # type: ignore[union-attr]
+            for j, mj in enumerate(self._gm[i]):
+                if mj >= 0:
+                    self.g_hat[i][j].theta = self.bank.theta(mj)  # type: ignore[union-attr]
+
     def in_boxes(self) -> bool:
         """Every adaptive estimate inside its projection box (and every bound in ``[0, upper]``)."""
-        for a in self._all_approx():
-            th = a.theta
-            if not (np.all(th >= a.lower) and np.all(th <= a.upper) and np.all(np.isfinite(th))):
-                return False
+        if not self.bank.in_boxes():
+            return False
         for b in self.bounds:
             if b is not None and not (0.0 <= b.value <= b.upper):
                 return False

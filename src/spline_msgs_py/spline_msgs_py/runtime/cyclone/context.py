@@ -113,6 +113,7 @@ class Context:
         self._builtin: tuple[Any, ...] | None = None
         self._signals = 0
         self.executors: set[SingleThreadedExecutor] = set()  # registered by the executors
+        self.destroyed = False  # participant deleted (shutdown() done), not just requested
 
     # -- lifecycle
     def ok(self) -> bool:
@@ -131,6 +132,7 @@ class Context:
 
     def destroy(self) -> None:
         self._shutdown_requested = True
+        self.destroyed = True
         for node in list(self.nodes):
             node.destroy_node()
         _delete_entity(self._discovery_writer)

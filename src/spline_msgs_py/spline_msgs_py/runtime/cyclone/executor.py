@@ -124,13 +124,23 @@ class SingleThreadedExecutor:
         return n
 
     def spin_once(self, timeout_sec: float | None = None) -> None:
-        """Wait for work (data, a timer deadline, shutdown) for at most ``timeout_sec`` and do it."""
+        """Wait for work (data, a timer deadline, shutdown) for at most ``timeout_sec`` and do it.
+
+        After a SIGINT/SIGTERM (``ok()`` false) but before :func:`shutdown`, it does not block
+        and only delivers the samples already received, so a node can drain its queues in
+        ``destroy_node`` (e.g. the recorder); timers no longer fire.
+        """
         thread = threading.get_ident()
         if thread != self._thread:
             _set_timer_slack_1ns()
             self._thread = thread
-        self._sync()
         ctx = self._rt_ctx
+        if ctx.destroyed:
+            return
+        self._sync()
+        if not ctx.ok():
+            self._dispatch_readers()
+            return
         end = None if timeout_sec is None else time.monotonic_ns() + max(0, int(timeout_sec * 1e9))
         while ctx.ok():
             now = time.monotonic_ns()
