@@ -34,7 +34,7 @@ def bench_approximator(quick: bool) -> None:
     print("| d | per input | coefficients | nnz | compiled kernel | pure numpy |")
     print("|---|---|---|---|---|---|")
     rng = np.random.default_rng(0)
-    kernel = _kernels.tensor_sparse
+    kernels = (_kernels.tensor_sparse, _kernels.sparse_dot, _kernels.sparse_step)
     for d in (1, 2, 3, 4):
         for m in (8, 12, 16):
             n = m - 3  # cubic: n + k - 1 = m functions
@@ -50,11 +50,12 @@ def bench_approximator(quick: bool) -> None:
 
             res = []
             for use_kernel in (True, False):
-                _kernels.tensor_sparse = kernel if use_kernel else None
+                _kernels.tensor_sparse, _kernels.sparse_dot, _kernels.sparse_step = (
+                    kernels if use_kernel else (None, None, None))
                 step()
                 res.append(median_us(step, 400 if quick else 2000, 5 if quick else 9))
-            _kernels.tensor_sparse = kernel
-            k_txt = f"{res[0]:.2f}" if (kernel is not None or d == 1) else "n/a"
+            _kernels.tensor_sparse, _kernels.sparse_dot, _kernels.sparse_step = kernels
+            k_txt = f"{res[0]:.2f}" if (kernels[0] is not None or d == 1) else "n/a"
             print(f"| {d} | {m} | {basis.size} | {basis.nnz} | {k_txt} | {res[1]:.2f} |")
     print("(d = 1 uses a dedicated contiguous-slice path in both columns)")
 

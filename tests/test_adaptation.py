@@ -12,8 +12,9 @@ from spline_controller.references import SinusoidSum, SinusoidTerm
 from spline_plant.engine import ControlAffinePlant, Signals, simulate
 
 
+@pytest.mark.parametrize("uniform_gain", [False, True])  # True: the compiled update path (d > 1)
 @pytest.mark.parametrize("dims", [1, 2])
-def test_projection_keeps_every_estimate_in_its_box_for_adversarial_inputs(dims):
+def test_projection_keeps_every_estimate_in_its_box_for_adversarial_inputs(dims, uniform_gain):
     rng = np.random.default_rng(3)
     T = TensorBSplineBasis([UniformBSplineBasis(-1, 1, 6), UniformBSplineBasis(0, 2, 5, 3)][:dims])
     if dims == 1:
@@ -21,7 +22,8 @@ def test_projection_keeps_every_estimate_in_its_box_for_adversarial_inputs(dims)
     lo = rng.uniform(-2, -0.1, T.size)
     hi = rng.uniform(0.1, 2, T.size)
     for sigma in (0.0, 0.5):
-        a = AdaptiveSpline(T, 0.0, gamma=rng.uniform(1, 1e4, T.size) if sigma == 0 else 1e3,
+        gain = 1e3 if (sigma or uniform_gain) else rng.uniform(1, 1e4, T.size)
+        a = AdaptiveSpline(T, 0.0, gamma=gain,
                            lower=lo, upper=hi, sigma=sigma)
         for _ in range(3000):
             x = rng.uniform([-3, -1][:dims], [3, 3][:dims])  # also outside the domain

@@ -10,10 +10,12 @@ import os
 
 import numpy as np
 
-__all__ = ["HAVE_NUMBA", "tensor_sparse"]
+__all__ = ["HAVE_NUMBA", "tensor_sparse", "sparse_dot", "sparse_step"]
 
 HAVE_NUMBA = False
 tensor_sparse = None
+sparse_dot = None
+sparse_step = None
 
 if not os.environ.get("SPLINE_STACK_NO_NUMBA"):
     try:
@@ -75,5 +77,26 @@ if not os.environ.get("SPLINE_STACK_NO_NUMBA"):
                     cnt[i] = 0
                     i -= 1
 
+        @numba.njit(cache=True, nogil=True)
+        def _sparse_dot(w, idx, val):  # pragma: no cover - compiled
+            acc = 0.0
+            for m in range(idx.shape[0]):
+                acc += w[idx[m]] * val[m]
+            return acc
+
+        @numba.njit(cache=True, nogil=True)
+        def _sparse_step(w, idx, val, gain, lo, hi):  # pragma: no cover - compiled
+            # w[idx] += gain * val, then clip those entries to [lo, hi] (projection)
+            for m in range(idx.shape[0]):
+                i = idx[m]
+                v = w[i] + gain * val[m]
+                if v < lo[i]:
+                    v = lo[i]
+                elif v > hi[i]:
+                    v = hi[i]
+                w[i] = v
+
         tensor_sparse = _tensor_sparse
+        sparse_dot = _sparse_dot
+        sparse_step = _sparse_step
         HAVE_NUMBA = True

@@ -23,6 +23,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import _kernels
 from .bspline import TensorBSplineBasis, UniformBSplineBasis
 
 FloatArray = NDArray[np.float64]
@@ -162,6 +163,9 @@ class AdaptiveSpline:
         else:
             self.basis.sparse_into(np.asarray(x, dtype=float), self._kidx, self._kval)
             idx, phi = self._kidx, self._kval
+            if not self._leaky and _kernels.sparse_dot is not None:
+                self._idx, self._phi = idx, phi
+                return _kernels.sparse_dot(self._w, idx, phi)
         self._idx, self._phi = idx, phi
         if not self._leaky:
             return float(self._w[idx] @ phi)
@@ -184,6 +188,9 @@ class AdaptiveSpline:
                 i = start + r
                 wi = w[i] + gain * g[i] * vr
                 w[i] = lo[i] if wi < lo[i] else (hi[i] if wi > hi[i] else wi)
+            return
+        if not self._leaky and self._g0 and _kernels.sparse_step is not None and not isinstance(idx, slice):
+            _kernels.sparse_step(self._w, idx, phi, gain * self._g0, self.lower, self.upper)
             return
         delta = (gain * self._g0) * phi if self._g0 else gain * self.gamma[idx] * phi
         if not self._leaky:  # w is theta itself

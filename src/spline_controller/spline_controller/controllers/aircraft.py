@@ -1,32 +1,35 @@
 """Adaptive inverse compensation of synthetic-jet actuator nonlinearities (Chapter 6).
 
-Plant (6.21)/(6.48): ``xdot = A x + B u`` with ``x = (alpha, q, beta, p, r)`` and deflections
-``u = (delta_e, delta_a, delta_r)`` [deg]; on a *jet channel* ``i`` the plant input is the jet
-drive ``v_i`` [V^2] and the applied deflection is ``u_i = f(v_i, alpha) - u_trim`` (``u_trim``:
-the jet deflection at trim, see ``docs/aircraft_control.md``). ``f`` is unknown to the controller.
+Plant (6.21)/(6.48): ``xdot = A x + B u`` with ``x = (alpha, q, beta, p, r)`` [rad, rad/s] and
+deflections ``u = (delta_e, delta_a, delta_r)`` [deg]. On a *jet channel* ``i`` the plant input
+is the jet drive ``v_i`` [V^2] and the airframe receives ``u_i = f(v_i, alpha) - u_trim``
+(``u_trim``: the jet's absolute deflection at trim). ``f`` is unknown to the controller; its
+envelope (:class:`JetEnvelope`) is known actuator data.
 
-Control, one convention (project: ``e = x - x_m``, ``theta_tilde = theta_hat - theta_star``)::
+Control law, in the project's conventions (``e = x - x_m``, ``theta_tilde = theta_hat - theta*``;
+derivation in ``docs/aircraft_control.md``)::
 
-    u_d    = -K x + r_vec(t) + v_eta                                    (6.22)/(6.50)
-    v_i    = NI_hat_i(sat(u_d_i + u_trim), alpha) = theta_s^T B_s(.)     (6.8)
-    x_m    : reference model (6.24), xdot_m = A_m x_m + B r_vec, integrated here (ZOH-matched)
-    s_i    = e^T P B_i                       (P solves (6.33), P A_m + A_m^T P = -Q)
-    theta_N_dot = +Gamma_N s_i (theta_s^T B_s) dB_N/dv                   ((6.29), sign derived)
-    theta_s_dot = -Gamma_s s_i kappa_i B_s,  kappa_i = max(theta_N^T dB_N/dv, kappa_min)
-                                                                         ((6.30), sign derived)
-    beta_dot    = Gamma_beta |s_i| Omega,  Omega = [1, |theta_N|, |theta_s|, |theta_s|^2]  (6.31)
-    v_eta_i     = -eps_i s_i / (rho + |s_i|),  eps_i = max(eps, beta^T Omega)           (6.47)
+    u_d       = -K x + r_vec(t) + v_eta                                   (6.22)/(6.50)
+    v_i       = clip(NI_hat_i(sat_i(u_d_i + u_trim), alpha), v_min, v_max)  (6.8)
+    x_m       : (6.24) xdot_m = A_m x_m + B r_vec, integrated here, sampled (ZOH-matched)
+    s_i       = c e^T P B_i        P solves (6.33); c = error_scale (180/pi: e in deg)
+    theta_N  += dt Gamma_N s_i (theta_s^T B_s) dB_N/dv                    (6.29), sign derived
+    theta_s  += -dt Gamma_s s_i kappa_i B_s,
+                kappa_i = max(theta_N^T dB_N/dv, kappa_min)               (6.30), sign derived
+    beta     += dt Gamma_beta |s_i| Omega_i,
+                Omega_i = [1, |theta_N|, |theta_s|, |theta_s|^2]          (6.31)
+    v_eta_i   = -eps_i s_i / (rho + |s_i|),  eps_i = max(eps, beta^T Omega) (6.47)
 
-each law an explicit Euler step over ``dt`` followed by the box projection (6.34)-(6.36). The
-derivation, and every departure from the seed (signs of (6.29)/(6.30), the slope floor
-``kappa_min``, the saturation rule, ``u_trim``), are in ``docs/aircraft_control.md``.
+Every law is one explicit Euler step over ``dt`` (all increments from the estimates of the same
+sample) followed by the box projection (6.34)-(6.36) (component-wise clipping).
 
-Saturation rule: the reachable range ``[u_min(alpha), u_max(alpha)]`` of a jet is known actuator
-data (:class:`JetEnvelope`); a demand outside it is saturated to the nearest end before the inverse,
-and all three laws of that channel are frozen for that sample (the control error is then the
-saturation error, which no parameter can remove). The command ``v`` is clipped to the drive range
-``[v_min, v_max]``. No command is ever NaN or inf (NaN inputs take the lower bound, as in
-:mod:`spline_plant.models.synthetic_jet`).
+Saturation rule: a demand outside the reachable range ``[u_min(alpha), u_max(alpha)]`` is
+saturated to the nearest end before the inverse; the laws of that channel are frozen while the
+demand is saturated *and* the inverse already asks for the drive limit on that side
+(``v_raw >= v_max`` above, ``v_raw <= v_min`` below), where further adaptation could only wind up.
+The command is clipped to ``[v_min, v_max]``. No command is ever NaN or inf: every input to the
+approximators is sanitised first (NaN takes the lower bound, as in
+:mod:`spline_plant.models.synthetic_jet`), and every estimate lives in a finite box.
 
 B-spline convention: the seed's order ``k`` (degree ``k - 1``); ``k = 4`` is cubic.
 """
@@ -34,7 +37,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Mapping, Sequence
+import os
+from collections.abc import Callable, Mapping
 from typing import Any, Literal
 
 import numpy as np
@@ -58,12 +62,15 @@ __all__ = [
     "zoh_reference_model",
     "aircraft_metrics",
     "applied_deflections",
+    "HAVE_NUMBA_KERNEL",
 ]
 
 STATE_NAMES: tuple[str, ...] = ("alpha", "q", "beta", "p", "r")
 INPUT_NAMES: tuple[str, ...] = ("delta_e", "delta_a", "delta_r")
+DEG_PER_RAD = 180.0 / math.pi
 
 Compensation = Literal["adaptive", "exact", "none"]
+FreezeMode = Literal["at_limit", "always", "never"]
 
 
 def _clamp(x: float, lo: float, hi: float) -> float:
@@ -73,10 +80,111 @@ def _clamp(x: float, lo: float, hi: float) -> float:
     return lo  # below, -inf or NaN
 
 
-def _finite(name: str, v: float) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating)) or not math.isfinite(v):
+def _finite(name: str, v: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v):
         raise ValueError(f"{name}: must be a finite number, got {v!r}")
     return float(v)
+
+
+# --------------------------------------------------------------------------------- N_hat kernel
+def _n_law_impl(w, gam, lo, hi, x0, x1, a0, sc0, n0, k0, a1, sc1, n1, k1, stride0, gain, out):  # pragma: no cover - also compiled
+    """Slope and value of a 2-D tensor spline at ``(x0, x1)``, then an optional step along ``dB/dx0``.
+
+    ``out[0] = theta^T dB/dx0``, ``out[1] = theta^T B`` (before the step); if ``gain != 0``:
+    ``theta[J] += gain * gam[J] * dB_J/dx0`` and clip to ``[lo, hi]`` for the ``k0 k1`` nonzero
+    ``J``. Inputs are clamped to the domain like :meth:`UniformBSplineBasis.locate`; the
+    derivative is zero outside ``[a0, b0]`` (as :meth:`UniformBSplineBasis.sparse`).
+    Same recursion as ``bspline._local_values`` (Cox-de Boor on unit knots).
+    """
+    s = (x0 - a0) * sc0
+    inside = s >= 0.0 and s <= n0
+    if s <= 0.0:
+        j0, u0 = 0, 0.0
+    elif s >= n0:
+        j0, u0 = n0 - 1, 1.0
+    else:
+        j0 = int(s)
+        u0 = s - j0
+    t = (x1 - a1) * sc1
+    if t <= 0.0:
+        j1, u1 = 0, 0.0
+    elif t >= n1:
+        j1, u1 = n1 - 1, 1.0
+    else:
+        j1 = int(t)
+        u1 = t - j1
+    kk = k0 if k0 > k1 else k1
+    vals0 = np.zeros(kk)
+    d0 = np.zeros(kk)
+    vals1 = np.zeros(kk)
+    tmp = np.zeros(kk)
+    # axis 0: order k0 - 1 values, then derivative and order k0 values
+    vals0[0] = 1.0
+    for p in range(2, k0):
+        inv = 1.0 / (p - 1)
+        for r in range(p):
+            left = vals0[r - 1] if r >= 1 else 0.0
+            right = vals0[r] if r < p - 1 else 0.0
+            tmp[r] = ((u0 + p - 1 - r) * left + (r + 1 - u0) * right) * inv
+        for r in range(p):
+            vals0[r] = tmp[r]
+    if k0 >= 2:
+        for r in range(k0):
+            left = vals0[r - 1] if r >= 1 else 0.0
+            right = vals0[r] if r < k0 - 1 else 0.0
+            d0[r] = (left - right) * sc0 if inside else 0.0
+        inv = 1.0 / (k0 - 1)
+        for r in range(k0):
+            left = vals0[r - 1] if r >= 1 else 0.0
+            right = vals0[r] if r < k0 - 1 else 0.0
+            tmp[r] = ((u0 + k0 - 1 - r) * left + (r + 1 - u0) * right) * inv
+        for r in range(k0):
+            vals0[r] = tmp[r]
+    else:
+        d0[0] = 0.0
+    vals1[0] = 1.0
+    for p in range(2, k1 + 1):
+        inv = 1.0 / (p - 1)
+        for r in range(p):
+            left = vals1[r - 1] if r >= 1 else 0.0
+            right = vals1[r] if r < p - 1 else 0.0
+            tmp[r] = ((u1 + p - 1 - r) * left + (r + 1 - u1) * right) * inv
+        for r in range(p):
+            vals1[r] = tmp[r]
+    slope = 0.0
+    value = 0.0
+    for r in range(k0):
+        base = (j0 + r) * stride0 + j1
+        for c in range(k1):
+            J = base + c
+            wj = w[J]
+            slope += wj * d0[r] * vals1[c]
+            value += wj * vals0[r] * vals1[c]
+    out[0] = slope
+    out[1] = value
+    if gain != 0.0:
+        for r in range(k0):
+            base = (j0 + r) * stride0 + j1
+            for c in range(k1):
+                J = base + c
+                wj = w[J] + gain * gam[J] * d0[r] * vals1[c]
+                if wj < lo[J]:
+                    wj = lo[J]
+                elif wj > hi[J]:
+                    wj = hi[J]
+                w[J] = wj
+
+
+HAVE_NUMBA_KERNEL = False
+_n_law = _n_law_impl
+if not os.environ.get("SPLINE_STACK_NO_NUMBA"):
+    try:
+        import numba as _numba
+    except ImportError:  # pragma: no cover - optional dependency
+        _numba = None
+    if _numba is not None:
+        _n_law = _numba.njit(cache=True, nogil=True)(_n_law_impl)
+        HAVE_NUMBA_KERNEL = True
 
 
 # --------------------------------------------------------------------------------- envelope
@@ -84,11 +192,11 @@ def _finite(name: str, v: float) -> float:
 class JetEnvelope:
     """Known limits of one synthetic jet: drive range and reachable deflection range.
 
-    The reachable range is ``[u_min(alpha), u_max(alpha)] = [f(v_min, alpha), f(v_max, alpha)]``.
-    For the Chapter 4 model ``f`` is affine in ``alpha`` at fixed ``v`` ((4.7) with linear
-    ``a``, ``b``), so the envelope is fixed by its values at the two measured angles of attack:
-    four numbers of actuator data (the ends of the two wind-tunnel characteristics). The shape of
-    ``f`` between them is what the controller does not know.
+    The reachable range is ``[u_min(alpha), u_max(alpha)] = [f(v_min, alpha), f(v_max, alpha)]``
+    (absolute deflection [deg]). For the Chapter 4 model ``f`` is affine in ``alpha`` at fixed
+    ``v`` ((4.7) with linear ``a``, ``b``), so the envelope is fixed by its values at the two
+    characterised angles of attack: four numbers of actuator data (the ends of the two measured
+    characteristics). The shape of ``f`` between them is what the controller does not know.
 
     Parameters
     ----------
@@ -123,7 +231,8 @@ class JetEnvelope:
 
     @classmethod
     def from_jet(cls, jet: Any) -> JetEnvelope:
-        """Envelope of a :class:`spline_plant.models.synthetic_jet.SyntheticJet` (duck-typed)."""
+        """Envelope of a :class:`spline_plant.models.synthetic_jet.SyntheticJet` (duck-typed:
+        ``v_min``, ``v_max``, ``alpha_l``, ``alpha_h``, ``u_range(alpha)``)."""
         lo_l, hi_l = jet.u_range(jet.alpha_l)
         lo_h, hi_h = jet.u_range(jet.alpha_h)
         return cls(float(jet.v_min), float(jet.v_max), float(jet.alpha_l), float(jet.alpha_h),
@@ -134,7 +243,7 @@ class JetEnvelope:
         return _clamp(alpha, self.alpha_min, self.alpha_max)
 
     def u_range(self, alpha: float) -> tuple[float, float]:
-        """``(u_min, u_max)`` [deg] at the clamped ``alpha``."""
+        """``(u_min, u_max)`` [deg] at the clamped ``alpha`` (always finite)."""
         a = self.clamp_alpha(alpha)
         w = (a - self.alpha_min) / (self.alpha_max - self.alpha_min)
         return (self.u_min_lo + w * (self.u_min_hi - self.u_min_lo),
@@ -144,31 +253,31 @@ class JetEnvelope:
 # --------------------------------------------------------------------------------- splines
 @dataclasses.dataclass(frozen=True)
 class JetSplineSpec:
-    """Grids, initial values, gains and boxes of the two approximators and of beta (one channel).
+    """Grids, initial values, gains and boxes of the two approximators and of ``beta`` (one channel).
 
-    Defaults are this project's choices (the seed gives no grids; see the docs for why).
+    The seed gives no grids; the defaults are this project's (``docs/aircraft_control.md``).
 
     Parameters
     ----------
     n_v, n_alpha_N : int
-        Intervals of ``N_hat(v, alpha)`` (6.4) over ``[v_min, v_max] x [alpha_min, alpha_max]``.
+        Intervals of ``N_hat(v, alpha)`` (6.4) on ``[v_min, v_max] x [alpha_min, alpha_max]``.
     u_domain : (float, float)
-        Deflection interval [deg] of ``NI_hat(u, alpha)`` (6.8) (absolute jet deflection).
+        Absolute-deflection interval [deg] of ``NI_hat(u, alpha)`` (6.8).
     n_u, n_alpha_s : int
-        Intervals of ``NI_hat``.
+        Intervals of ``NI_hat`` on ``u_domain x [alpha_min, alpha_max]``.
     k : int
-        B-spline order (seed convention, degree ``k - 1``) of every axis.
+        B-spline order of every axis (seed convention: degree ``k - 1``).
     theta0_N, theta0_s : float
-        Initial coefficients (Sec 6.3.3: 1, so both approximators start ``== 1``).
+        Initial coefficients (Sec 6.3.3: 1, so both approximators start identically 1).
     gamma_N, gamma_s : float
-        Adaptation gains ``Gamma_1 = gamma_N I``, ``Gamma_2 = gamma_s I`` (Sec 6.3.3: 300).
+        ``Gamma_1 = gamma_N I``, ``Gamma_2 = gamma_s I`` (Sec 6.3.3: 300).
     lower_N, upper_N, lower_s, upper_s : float
-        Projection boxes (6.34)/(6.35), component-wise.
+        Projection boxes of (6.34)/(6.35), component-wise.
     beta0, gamma_beta, beta_lower, beta_upper : sequence of 4 floats
         ``beta_hat(0)``, ``Gamma_3 = diag(gamma_beta)`` and the box (6.36).
     kappa_min : float
-        Floor on the slope factor ``theta_N^T dB_N/dv`` used in the ``theta_s`` law (> 0; the
-        true ``df/dv`` is positive; see docs). ``0`` disables the floor (the literal law).
+        Floor [deg/V^2] of the slope factor ``theta_N^T dB_N/dv`` in the ``theta_s`` law;
+        ``0`` gives the literal law (which cannot learn from ``theta0 = 1``; see docs).
     """
 
     n_v: int = 8
@@ -188,13 +297,13 @@ class JetSplineSpec:
     beta0: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     gamma_beta: tuple[float, float, float, float] = (1.0, 0.1, 0.1, 0.001)
     beta_lower: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
-    beta_upper: tuple[float, float, float, float] = (5.0, 0.1, 0.1, 0.001)
-    kappa_min: float = 0.5
+    beta_upper: tuple[float, float, float, float] = (5.0, 0.05, 0.05, 0.0005)
+    kappa_min: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("n_v", "n_alpha_N", "n_u", "n_alpha_s", "k"):
             v = getattr(self, name)
-            if isinstance(v, bool) or int(v) != v or v < 1:
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer)) or int(v) != v or v < 1:
                 raise ValueError(f"{name}: must be an integer >= 1, got {v!r}")
             object.__setattr__(self, name, int(v))
         for name in ("theta0_N", "theta0_s", "gamma_N", "gamma_s", "lower_N", "upper_N",
@@ -208,12 +317,18 @@ class JetSplineSpec:
             raise ValueError(f"theta0_s: {self.theta0_s} outside [lower_s, upper_s] = [{self.lower_s}, {self.upper_s}]")
         if self.kappa_min < 0:
             raise ValueError(f"kappa_min: must be >= 0, got {self.kappa_min}")
-        ud = tuple(_finite("u_domain", float(x)) for x in self.u_domain)
+        try:
+            ud = tuple(_finite("u_domain", x) for x in self.u_domain)
+        except TypeError:
+            raise ValueError(f"u_domain: need (a, b), got {self.u_domain!r}") from None
         if len(ud) != 2 or not ud[0] < ud[1]:
             raise ValueError(f"u_domain: need (a, b) with a < b, got {self.u_domain!r}")
         object.__setattr__(self, "u_domain", ud)
         for name in ("beta0", "gamma_beta", "beta_lower", "beta_upper"):
-            v = tuple(float(x) for x in getattr(self, name))
+            try:
+                v = tuple(float(x) for x in getattr(self, name))
+            except (TypeError, ValueError):
+                raise ValueError(f"{name}: expected 4 finite numbers, got {getattr(self, name)!r}") from None
             if len(v) != 4 or not all(math.isfinite(x) for x in v):
                 raise ValueError(f"{name}: expected 4 finite numbers, got {getattr(self, name)!r}")
             object.__setattr__(self, name, v)
@@ -223,44 +338,12 @@ class JetSplineSpec:
             raise ValueError("beta0: must lie in [beta_lower, beta_upper] component-wise")
 
     def bases(self, env: JetEnvelope) -> tuple[TensorBSplineBasis, TensorBSplineBasis]:
-        """``(B_N over (v, alpha), B_s over (u, alpha))`` for the envelope's ranges."""
+        """``(B_N on (v, alpha), B_s on (u, alpha))`` for the envelope's ranges."""
         b_n = TensorBSplineBasis([UniformBSplineBasis(env.v_min, env.v_max, self.n_v, self.k),
                                   UniformBSplineBasis(env.alpha_min, env.alpha_max, self.n_alpha_N, self.k)])
         b_s = TensorBSplineBasis([UniformBSplineBasis(self.u_domain[0], self.u_domain[1], self.n_u, self.k),
                                   UniformBSplineBasis(env.alpha_min, env.alpha_max, self.n_alpha_s, self.k)])
         return b_n, b_s
-
-
-class _Spline2(AdaptiveSpline):
-    """:class:`AdaptiveSpline` (no leakage) plus an update along an arbitrary sparse regressor.
-
-    ``N_hat``'s law (6.29) moves ``theta_N`` along ``dB_N/dv``, not along ``B_N``, which
-    :meth:`AdaptiveSpline.adapt_gradient` (cached ``B``) does not cover.
-    """
-
-    def __init__(self, basis: TensorBSplineBasis, theta0: float, gamma: float, lower: float, upper: float) -> None:
-        super().__init__(basis, theta0, gamma, lower=lower, upper=upper)
-        b_v, b_a = basis.bases
-        self._bv, self._ba = b_v, b_a
-        self._off = basis._offsets  # C-order offsets of the k_v x k_a block
-        self._stride0 = basis.strides[0]
-
-    def coefficients(self) -> FloatArray:
-        """The coefficient vector itself (no copy; do not modify)."""
-        return self._w
-
-    def grad_regressor(self, x0: float, x1: float) -> tuple[NDArray[np.intp], FloatArray, FloatArray]:
-        """Flat indices, ``B(x)`` and ``dB/dx0`` at ``(x0, x1)`` (inputs finite; clamped by the basis)."""
-        i0, v0 = self._bv.sparse(x0)
-        _, d0 = self._bv.sparse(x0, nu=1)
-        i1, v1 = self._ba.sparse(x1)
-        idx = self._off + (i0 * self._stride0 + i1)
-        v1a = np.asarray(v1)
-        return idx, np.multiply.outer(v0, v1a).ravel(), np.multiply.outer(d0, v1a).ravel()
-
-    def step_along(self, dt: float, signal: float, idx: NDArray[np.intp], phi: FloatArray) -> None:
-        """``theta[idx] += dt * signal * Gamma * phi``, then project those components."""
-        self._step(idx, dt * signal, phi)
 
 
 class JetInverseCompensator:
@@ -270,35 +353,50 @@ class JetInverseCompensator:
     ----------
     envelope : JetEnvelope
         Known drive and deflection limits of the jet.
-    spec : JetSplineSpec
-        Grids, initial values, gains and boxes.
+    spec : JetSplineSpec, optional
+        Grids, initial values, gains and boxes (defaults: the project's choice).
     law_signs : {"derived", "seed_printed"}
         ``"derived"``: the laws from the Lyapunov function (docs). ``"seed_printed"``: the signs
-        printed in (6.29)/(6.30) (kept to show that they are wrong; see the tests).
-    freeze_when_saturated : bool
-        Skip every law of this channel on samples whose demand was saturated.
+        printed in (6.29)/(6.30), kept to show that they are wrong (tests).
+    freeze : {"at_limit", "always", "never"}
+        When the demand is saturated: freeze the laws only if the inverse already asks for the
+        drive limit on that side (``"at_limit"``, default), on every saturated sample
+        (``"always"``) or never.
+
+    Attributes
+    ----------
+    n_hat, ni_hat : AdaptiveSpline
+        ``N_hat`` (6.4) over ``TensorBSplineBasis((v, alpha))`` and ``NI_hat`` (6.8) over
+        ``TensorBSplineBasis((u, alpha))``.
+    beta : list of 4 float
+        ``beta_hat`` of (6.20).
 
     Notes
     -----
-    Call :meth:`command` once per sample, then :meth:`adapt` (which uses the regressors cached by
+    Call :meth:`command` once per sample, then :meth:`adapt` (it uses the regressor cached by
     :meth:`command`).
     """
 
     def __init__(self, envelope: JetEnvelope, spec: JetSplineSpec | None = None, *,
                  law_signs: Literal["derived", "seed_printed"] = "derived",
-                 freeze_when_saturated: bool = True, drive_limit_on_saturation: bool = True) -> None:
+                 freeze: FreezeMode = "at_limit") -> None:
         if law_signs not in ("derived", "seed_printed"):
             raise ValueError(f"law_signs: must be 'derived' or 'seed_printed', got {law_signs!r}")
+        if freeze not in ("at_limit", "always", "never"):
+            raise ValueError(f"freeze: must be 'at_limit', 'always' or 'never', got {freeze!r}")
+        if not isinstance(envelope, JetEnvelope):
+            raise ValueError(f"envelope: expected JetEnvelope, got {type(envelope).__name__}")
         self.envelope = envelope
         self.spec = spec = spec or JetSplineSpec()
         b_n, b_s = spec.bases(envelope)
-        self.n_hat = _Spline2(b_n, spec.theta0_N, spec.gamma_N, spec.lower_N, spec.upper_N)
-        self.ni_hat = _Spline2(b_s, spec.theta0_s, spec.gamma_s, spec.lower_s, spec.upper_s)
+        self.n_hat = AdaptiveSpline(b_n, spec.theta0_N, spec.gamma_N, lower=spec.lower_N, upper=spec.upper_N)
+        self.ni_hat = AdaptiveSpline(b_s, spec.theta0_s, spec.gamma_s, lower=spec.lower_s, upper=spec.upper_s)
         self.law_signs = law_signs
         self._sign = 1.0 if law_signs == "derived" else -1.0
-        self.freeze_when_saturated = bool(freeze_when_saturated)
-        self.drive_limit_on_saturation = bool(drive_limit_on_saturation)
-        self.freeze_mode = "at_limit"
+        self.freeze = freeze
+        bv, ba = b_n.bases
+        self._kargs = (bv.a, bv.scale, bv.n, bv.k, ba.a, ba.scale, ba.n, ba.k, b_n.strides[0])
+        self._out = np.zeros(2)
         self._gb = list(spec.gamma_beta)
         self._blo, self._bhi = list(spec.beta_lower), list(spec.beta_upper)
         self.reset()
@@ -315,26 +413,32 @@ class JetInverseCompensator:
         self.alpha = self.envelope.alpha_min
         self.slope = 0.0
         self.u_hat = 0.0
+        self.frozen = False
         self._cached = False
+        self._omega = self._compute_omega()
 
     # -- bound -----------------------------------------------------------------------------
+    def _compute_omega(self) -> tuple[float, float, float, float]:
+        wn = self.n_hat._w
+        ws = self.ni_hat._w
+        ts2 = float(np.dot(ws, ws))
+        return 1.0, math.sqrt(float(np.dot(wn, wn))), math.sqrt(ts2), ts2
+
     def omega(self) -> tuple[float, float, float, float]:
-        """``Omega = [1, |theta_N|, |theta_s|, |theta_s|^2]`` (Lemma 2), 2-norms."""
-        tn = float(np.sqrt(np.dot(self.n_hat._w, self.n_hat._w)))
-        ts2 = float(np.dot(self.ni_hat._w, self.ni_hat._w))
-        return 1.0, tn, math.sqrt(ts2), ts2
+        """``Omega = [1, ||theta_N||, ||theta_s||, ||theta_s||^2]`` (Lemma 2), 2-norms."""
+        return self._omega
 
     def bound(self) -> float:
         """``eta_hat = beta_hat^T Omega`` (6.20)."""
-        om = self.omega()
-        return sum(b * o for b, o in zip(self.beta, om))
+        b, om = self.beta, self._omega
+        return b[0] * om[0] + b[1] * om[1] + b[2] * om[2] + b[3] * om[3]
 
     # -- per sample ------------------------------------------------------------------------
     def command(self, u_demand: float, alpha_deg: float) -> float:
-        """Jet drive ``v`` [V^2] for the absolute deflection demand ``u_demand`` [deg].
+        """Jet drive ``v`` [V^2] in ``[v_min, v_max]`` for the absolute deflection demand [deg].
 
-        Saturates the demand to ``[u_min(alpha), u_max(alpha)]`` (NaN -> ``u_min``), evaluates
-        ``NI_hat`` there and clips the result to ``[v_min, v_max]``. Always finite.
+        The demand is saturated to ``[u_min(alpha), u_max(alpha)]`` (NaN -> ``u_min``), then
+        ``v = clip(NI_hat(u, alpha), v_min, v_max)``. Always finite.
         """
         env = self.envelope
         a = env.clamp_alpha(alpha_deg)
@@ -347,50 +451,50 @@ class JetInverseCompensator:
         else:
             u_c, sat = lo, -1
         v_raw = self.ni_hat((u_c, a))  # caches B_s(u_c, a) for adapt()
-        if sat and self.drive_limit_on_saturation:
-            # the true inverse at the envelope's edges is known: f(v_min) = u_min, f(v_max) = u_max
-            self.v = env.v_max if sat > 0 else env.v_min
-        else:
-            self.v = _clamp(v_raw, env.v_min, env.v_max)
+        self.v = _clamp(v_raw, env.v_min, env.v_max)
         self.v_raw, self.u_sat, self.alpha, self.saturated = v_raw, u_c, a, sat
         self._cached = True
         return self.v
 
-    def adapt(self, dt: float, s: float) -> bool:
-        """One Euler step of (6.26)-(6.31) with ``s = e^T P B_i``, then projection.
+    def adapt(self, dt: float, s: float, enabled: bool = True) -> bool:
+        """One Euler step of (6.26)-(6.31) with ``s = c e^T P B_i``, then projection.
 
-        Returns whether the laws ran (not when frozen by saturation or when ``s`` is not finite).
-        Also refreshes :attr:`slope` and :attr:`u_hat` (``N_hat(v, alpha)``) for logging.
+        Also refreshes :attr:`slope` (``dN_hat/dv``) and :attr:`u_hat` (``N_hat(v, alpha)``)
+        at the applied drive. Returns whether the laws ran (not when ``enabled`` is false,
+        ``s`` is not finite, or the saturation rule froze them).
         """
         if not self._cached:
             raise RuntimeError("call command() before adapt()")
-        idx, phi, dphi = self.n_hat.grad_regressor(self.v, self.alpha)
-        th_n = self.n_hat._w[idx]
-        self.slope = float(th_n @ dphi)
-        self.u_hat = float(th_n @ phi)
-        if not math.isfinite(s):
-            return False
-        if self.saturated and self.freeze_when_saturated:
-            fm = self.freeze_mode
-            if fm == "always":
-                return False
-            if fm == "at_limit":
-                env = self.envelope
-                if (self.saturated > 0 and self.v_raw >= env.v_max) or (self.saturated < 0 and self.v_raw <= env.v_min):
-                    return False
+        env = self.envelope
+        sat = self.saturated
+        frozen = not enabled or not math.isfinite(s)
+        if sat and not frozen:
+            fm = self.freeze
+            if fm == "always" or (fm == "at_limit" and ((sat > 0 and self.v_raw >= env.v_max)
+                                                        or (sat < 0 and self.v_raw <= env.v_min))):
+                frozen = True
+        self.frozen = frozen and enabled
+        nh = self.n_hat
         sg = self._sign
-        kappa = self.slope if self.spec.kappa_min <= 0 else max(self.slope, self.spec.kappa_min)
-        om = self.omega()  # Omega at the estimates of this sample (explicit Euler)
-        # (6.29): theta_N_dot = +Gamma_N s (theta_s^T B_s) dB_N/dv
-        self.n_hat.step_along(dt, sg * s * self.v_raw, idx, dphi)
+        gain = 0.0 if frozen else dt * sg * s * self.v_raw  # (6.29): +Gamma_N s (theta_s^T B_s) dB_N/dv
+        if gain != gain or abs(gain) == math.inf:
+            gain = 0.0
+        out = self._out
+        _n_law(nh._w, nh.gamma, nh.lower, nh.upper, self.v, self.alpha, *self._kargs, gain, out)
+        self.slope, self.u_hat = float(out[0]), float(out[1])
+        if frozen:
+            return False
+        kmin = self.spec.kappa_min
+        kappa = self.slope if kmin <= 0.0 or self.slope > kmin else kmin
         # (6.30): theta_s_dot = -Gamma_s s kappa B_s   (B_s cached by command())
         self.ni_hat.adapt_gradient(dt, -sg * s * kappa)
-        # (6.31): beta_dot = Gamma_beta |s| Omega, box (6.36)
+        # (6.31): beta_dot = Gamma_beta |s| Omega, box (6.36); Omega of this sample (explicit Euler)
         abs_s = abs(s)
-        b = self.beta
+        b, om = self.beta, self._omega
         for j in range(4):
             bj = b[j] + dt * self._gb[j] * abs_s * om[j]
             b[j] = self._blo[j] if bj < self._blo[j] else (self._bhi[j] if bj > self._bhi[j] else bj)
+        self._omega = self._compute_omega()
         return True
 
 
@@ -398,10 +502,19 @@ class JetInverseCompensator:
 def zoh_reference_model(A: ArrayLike, B: ArrayLike, K: ArrayLike, dt: float) -> tuple[FloatArray, FloatArray]:
     """Sampled reference model ``x_m[k+1] = Phi x_m[k] + Gamma r[k]`` matched to the ZOH loop.
 
-    ``Phi = A_d - B_d K``, ``Gamma = B_d`` with ``A_d = expm(A dt)``, ``B_d = int_0^dt expm(A s) ds B``:
-    exactly what the sampled plant does under ``u[k] = -K x[k] + r[k]`` held over the period, so
-    without a nonlinearity the error ``x - x_m`` obeys ``e[k+1] = Phi e[k]``. It differs from the
-    exact discretisation of (6.24) (``-K x_m`` varying within the period) by ``O(dt |B K|)``.
+    ``Phi = A_d - B_d K``, ``Gamma = B_d`` with ``A_d = expm(A dt)``,
+    ``B_d = int_0^dt expm(A s) ds B``: exactly what the sampled plant does under
+    ``u[k] = -K x[k] + r[k]`` held over the period, so without a nonlinearity the error obeys
+    ``e[k+1] = Phi e[k]``. It differs from the exact discretisation of (6.24) (``-K x_m``
+    varying within the period) by ``O(dt |B K|)`` (tested).
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+    B : array_like, shape (n, m)
+    K : array_like, shape (m, n)
+    dt : float
+        Sample period [s], > 0.
 
     Returns
     -------
@@ -411,6 +524,8 @@ def zoh_reference_model(A: ArrayLike, B: ArrayLike, K: ArrayLike, dt: float) -> 
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float)
     K = np.asarray(K, dtype=float)
+    if not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt: must be finite and > 0, got {dt}")
     n, m = B.shape
     M = np.zeros((n + m, n + m))
     M[:n, :n] = A * dt
@@ -431,27 +546,31 @@ class AircraftControlParams:
     B : array_like, shape (5, 3)
         Plant matrices (6.48).
     K : array_like, shape (3, 5)
-        State feedback gain (LQR, Sec 6.3.2).
+        State-feedback gain (LQR of Sec 6.3.2).
     P : array_like, shape (5, 5)
-        Solution of (6.33) ``P A_m + A_m^T P = -Q`` (symmetric positive definite).
+        Solution of (6.33), ``P A_m + A_m^T P = -Q`` (symmetric positive definite).
     x_m0 : array_like, shape (5,)
         Reference-model initial state (plant state convention).
     reference_gains : array_like, shape (3,)
-        ``r_vec(t) = reference_gains * r(t)`` with ``r(t)`` the scenario's scalar reference.
+        ``r_vec(t) = reference_gains * r(t)`` [deg], ``r(t)`` the scenario's scalar reference.
     jet_channels : sequence of int
-        Inputs implemented by synthetic jets (plant input ``v`` [V^2] there).
+        Inputs implemented by synthetic jets (the plant input is ``v`` [V^2] there).
     compensation : {"adaptive", "exact", "none"}
         ``"adaptive"``: the spline inverse of Ch 6. ``"exact"``: the true inverse (an oracle
-        baseline, needs ``exact_inverse``). ``"none"``: the jet is driven with ``v = u_d``
-        (Figs 6.2/6.4).
+        baseline; needs ``exact_inverse``). ``"none"``: the jet is driven with ``v = u_d``
+        (Figs 6.2, 6.4).
     adapt : bool
         Run the laws (``False``: the ``*_frozen`` twins keep the initial estimates).
     v_eta : bool
-        Add the robustifying term (6.47) on the compensated channels.
+        Add the robustifying term (6.47) on the compensated jet channels.
     epsilon, rho : float
-        ``eps`` (floor of ``eps_i(t)``) and ``rho`` of (6.47) (Sec 6.3.3: 20 and 0.00017).
+        ``eps`` (floor of ``eps_i(t)``) [deg] and ``rho`` of (6.47) (in the unit of ``s``).
+    error_scale : float
+        ``s_i = error_scale * e^T P B_i`` (laws and ``v_eta``): 180/pi expresses a rad-based
+        state error in degrees, the unit the seed's numbers are for (see docs); 1 keeps the
+        plant's unit.
     alpha_trim_deg, alpha_scale : float
-        ``alpha_deg = alpha_trim_deg + alpha_scale * x[0]``, the jets' angle of attack [deg].
+        ``alpha_deg = alpha_trim_deg + alpha_scale * x[0]``: the jets' angle of attack [deg].
     u_trim : float
         Jet deflection at trim [deg]: the absolute demand is ``u_d_i + u_trim``.
     """
@@ -468,14 +587,17 @@ class AircraftControlParams:
     v_eta: bool = True
     epsilon: float = 20.0
     rho: float = 0.00017
-    alpha_trim_deg: float = 5.0
-    alpha_scale: float = 180.0 / math.pi
-    u_trim: float = 0.0
     error_scale: float = 1.0
+    alpha_trim_deg: float = 5.0
+    alpha_scale: float = DEG_PER_RAD
+    u_trim: float = 0.0
 
     def __post_init__(self) -> None:
         def mat(name: str, shape: tuple[int, ...]) -> FloatArray:
-            a = np.array(getattr(self, name), dtype=float)
+            try:
+                a = np.array(getattr(self, name), dtype=float)
+            except (TypeError, ValueError):
+                raise ValueError(f"{name}: not a numeric array") from None
             if a.shape != shape:
                 raise ValueError(f"{name}: expected shape {shape}, got {a.shape}")
             if not np.all(np.isfinite(a)):
@@ -484,8 +606,7 @@ class AircraftControlParams:
             object.__setattr__(self, name, a)
             return a
 
-        A = mat("A", (5, 5))
-        del A
+        mat("A", (5, 5))
         mat("B", (5, 3))
         mat("K", (3, 5))
         P = mat("P", (5, 5))
@@ -493,7 +614,10 @@ class AircraftControlParams:
             raise ValueError("P: must be symmetric positive definite")
         mat("x_m0", (5,))
         mat("reference_gains", (3,))
-        chans = tuple(int(c) for c in self.jet_channels)
+        try:
+            chans = tuple(int(c) for c in self.jet_channels)
+        except (TypeError, ValueError):
+            raise ValueError(f"jet_channels: expected indices 0..2, got {self.jet_channels!r}") from None
         if any(c not in (0, 1, 2) for c in chans) or len(set(chans)) != len(chans):
             raise ValueError(f"jet_channels: expected distinct indices 0..2, got {self.jet_channels!r}")
         object.__setattr__(self, "jet_channels", tuple(sorted(chans)))
@@ -501,9 +625,11 @@ class AircraftControlParams:
             raise ValueError(f"compensation: must be adaptive, exact or none, got {self.compensation!r}")
         for name in ("adapt", "v_eta"):
             if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"{name}: expected a bool, got {getattr(self, name)!r}")
+                raise ValueError(f"{name}: expected true or false, got {getattr(self, name)!r}")
         for name in ("epsilon", "rho", "alpha_trim_deg", "alpha_scale", "u_trim", "error_scale"):
             object.__setattr__(self, name, _finite(name, getattr(self, name)))
+        if self.error_scale <= 0:
+            raise ValueError(f"error_scale: must be > 0, got {self.error_scale}")
         if self.epsilon < 0:
             raise ValueError(f"epsilon: must be >= 0, got {self.epsilon}")
         if self.rho <= 0:
@@ -511,166 +637,200 @@ class AircraftControlParams:
 
 
 class AircraftJetController(ControllerBase):
-    """State feedback (6.50) with (adaptive) inverse compensation of synthetic-jet channels.
+    """State feedback (6.50) with (adaptive) inverse compensation of the synthetic-jet channels.
 
     Parameters
     ----------
     params : AircraftControlParams
     compensators : mapping of int to JetInverseCompensator, optional
-        One per jet channel; required for ``compensation="adaptive"``.
+        One per jet channel; required for (and only used with) ``compensation="adaptive"``.
     exact_inverse : callable, optional
-        ``exact_inverse(u_demand, alpha_deg) -> (v, flags)`` (e.g.
-        ``SyntheticJet.inverse_scalar``), for ``compensation="exact"``.
+        ``exact_inverse(u_demand, alpha_deg) -> (v, flags)`` (``SyntheticJet.inverse_scalar``)
+        for ``compensation="exact"``; flags bits 4/8 mark a saturated demand.
 
     Notes
     -----
     ``update(t, dt, x, r)``: ``x`` shape (5,) in the plant's state convention, ``r`` shape
-    (1, order + 1) (only ``r[0, 0]`` is used). The command has shape (3,): ``v_i`` [V^2] on jet
-    channels (in ``[v_min, v_max]`` when compensated), ``u_i`` [deg] elsewhere. The reference
-    model state ``x_m`` is integrated here (ZOH-matched, :func:`zoh_reference_model`), starting
-    from ``x_m0`` at the first sample; :meth:`log` exposes it.
+    (1, order + 1) (only ``r[0, 0]`` [deg] is used). The command has shape (3,): ``v_i`` [V^2]
+    on jet channels (in ``[v_min, v_max]`` when compensated), ``u_i`` [deg] elsewhere. The
+    reference model ``x_m`` is integrated here (:func:`zoh_reference_model`) from ``x_m0`` at
+    the first sample; samples skipped by :meth:`update` are caught up with ``r`` held.
     """
 
-    def __init__(self, params: AircraftControlParams, compensators: Mapping[int, JetInverseCompensator] | None = None,
+    def __init__(self, params: AircraftControlParams,
+                 compensators: Mapping[int, JetInverseCompensator] | None = None,
                  exact_inverse: Callable[[float, float], tuple[float, int]] | None = None) -> None:
+        if not isinstance(params, AircraftControlParams):
+            raise ValueError(f"params: expected AircraftControlParams, got {type(params).__name__}")
         self.params = p = params
         self.jet_channels = p.jet_channels
         comps = dict(compensators or {})
         if p.compensation == "adaptive":
             if sorted(comps) != list(p.jet_channels):
                 raise ValueError(f"compensators: need one per jet channel {p.jet_channels}, got {sorted(comps)}")
+            for i, c in comps.items():
+                if not isinstance(c, JetInverseCompensator):
+                    raise ValueError(f"compensators[{i}]: expected JetInverseCompensator, got {type(c).__name__}")
         elif comps:
             raise ValueError(f"compensators: only used with compensation='adaptive' (got {p.compensation!r})")
         if p.compensation == "exact" and p.jet_channels and exact_inverse is None:
             raise ValueError("exact_inverse: required for compensation='exact'")
         self.compensators = comps
         self.exact_inverse = exact_inverse
-        self._K = np.array(p.K)
-        self._PB = np.array(p.P @ p.B) * p.error_scale
-        self._gains = np.array(p.reference_gains)
-        self._A, self._B = np.array(p.A), np.array(p.B)
-        self._zoh: dict[float, tuple[FloatArray, FloatArray]] = {}
-        self._compensated = p.compensation != "none"
-        self._use_veta = p.v_eta and self._compensated
-        self._jet_set = set(p.jet_channels)
-        self._env = next(iter(comps.values())).envelope if comps else None
+        self._A, self._B, self._K = np.array(p.A), np.array(p.B), np.array(p.K)
+        self._Kl = self._K.tolist()
+        PB = (p.P @ p.B) * p.error_scale
+        self._PBcols = [PB[:, i].tolist() for i in range(3)]
+        self._gains = [float(g) for g in p.reference_gains]
+        self._zoh: dict[float, tuple[list[list[float]], list[list[float]], FloatArray, FloatArray]] = {}
+        self._use_veta = p.v_eta and p.compensation != "none"
         super().__init__(n_inputs=3)
 
     # -- state -----------------------------------------------------------------------------
     def reset_state(self) -> None:
-        self.x_m = np.array(self.params.x_m0)
+        self._xm = [float(v) for v in self.params.x_m0]
         self._t_m: float | None = None
-        self._r_last = np.zeros(3)
+        self._r_last = [0.0, 0.0, 0.0]
         for c in self.compensators.values():
             c.reset()
         self._last: dict[str, float] = {}
         self.counters_extra = {f"saturated_{INPUT_NAMES[i]}": 0 for i in self.jet_channels}
         self.counters_extra["adapt_steps"] = 0
 
+    @property
+    def x_m(self) -> FloatArray:
+        """Reference-model state at the last sample, shape (5,)."""
+        return np.array(self._xm)
+
     def diagnostics(self) -> dict[str, int]:
         d = super().diagnostics()
         d.update(self.counters_extra)
         return d
 
-    def _zoh_matrices(self, dt: float) -> tuple[FloatArray, FloatArray]:
+    def _zoh_matrices(self, dt: float):
         m = self._zoh.get(dt)
         if m is None:
-            m = self._zoh[dt] = zoh_reference_model(self._A, self._B, self._K, dt)
+            Phi, Gam = zoh_reference_model(self._A, self._B, self._K, dt)
+            m = self._zoh[dt] = (Phi.tolist(), Gam.tolist(), Phi, Gam)
         return m
 
     def _advance_reference_model(self, t: float, dt: float) -> None:
-        """Bring ``x_m`` to time ``t`` holding the last ``r_vec`` (one step per period)."""
+        """Bring ``x_m`` to time ``t``, one period at a time, holding the last ``r_vec``."""
         if self._t_m is None:
             self._t_m = t
             return
-        n = int(round((t - self._t_m) / dt)) if dt > 0 else 0
+        if not (dt > 0 and math.isfinite(dt)):
+            return
+        n = int(round((t - self._t_m) / dt))
         if n <= 0:
             return
-        Phi, Gam = self._zoh_matrices(dt)
+        Phil, Gaml, Phi, Gam = self._zoh_matrices(dt)
+        xm, r = self._xm, self._r_last
         if n == 1:
-            self.x_m = Phi @ self.x_m + Gam @ self._r_last
-        else:  # samples were skipped (held command): exact n-step propagation, r held
+            self._xm = [Phil[i][0] * xm[0] + Phil[i][1] * xm[1] + Phil[i][2] * xm[2] + Phil[i][3] * xm[3]
+                        + Phil[i][4] * xm[4] + Gaml[i][0] * r[0] + Gaml[i][1] * r[1] + Gaml[i][2] * r[2]
+                        for i in range(5)]
+        else:  # samples were skipped: exact n-step propagation with r held
             M = np.eye(6)
             M[:5, :5] = Phi
-            M[:5, 5] = Gam @ self._r_last
-            z = np.linalg.matrix_power(M, min(n, 10**9)) @ np.append(self.x_m, 1.0)
-            self.x_m = z[:5] if np.all(np.isfinite(z)) else self.x_m
+            M[:5, 5] = Gam @ np.array(r)
+            z = np.linalg.matrix_power(M, min(n, 10**9)) @ np.append(np.array(xm), 1.0)
+            if np.all(np.isfinite(z)):
+                self._xm = z[:5].tolist()
         self._t_m += n * dt
 
-    def alpha_deg(self, x: FloatArray) -> float:
+    def alpha_deg(self, x: ArrayLike) -> float:
         """Angle of attack the jets see [deg] (not clamped)."""
-        return self.params.alpha_trim_deg + self.params.alpha_scale * float(x[0])
+        return self.params.alpha_trim_deg + self.params.alpha_scale * float(np.asarray(x, dtype=float)[0])
 
     # -- law -------------------------------------------------------------------------------
     def compute(self, t: float, dt: float, x: FloatArray, r: FloatArray) -> FloatArray:
         p = self.params
         self._advance_reference_model(t, dt)
-        x_m = self.x_m
-        e = x - x_m
-        with np.errstate(over="ignore", invalid="ignore"):
-            s_all = e @ self._PB
-            r_vec = self._gains * float(r[0, 0])
-            u_d = r_vec - self._K @ x
-        out = u_d.copy()
-        alpha = self.alpha_deg(x)
-        log = self._last = {"alpha_deg": alpha, "e_norm": float(np.sqrt(e @ e))}
-        for i, nm in enumerate(STATE_NAMES):
-            log[f"x_m_{nm}"] = float(x_m[i])
+        xl = x.tolist()
+        xm = self._xm
+        e = [xl[0] - xm[0], xl[1] - xm[1], xl[2] - xm[2], xl[3] - xm[3], xl[4] - xm[4]]
+        r0 = float(r[0, 0])
+        g = self._gains
+        r_vec = [g[0] * r0, g[1] * r0, g[2] * r0]
+        K = self._Kl
+        u_d = [r_vec[i] - (K[i][0] * xl[0] + K[i][1] * xl[1] + K[i][2] * xl[2] + K[i][3] * xl[3] + K[i][4] * xl[4])
+               for i in range(3)]
+        out = list(u_d)
+        alpha = p.alpha_trim_deg + p.alpha_scale * xl[0]
+        log = self._last = {
+            "alpha_deg": alpha,
+            "e_norm": math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2] + e[3] * e[3] + e[4] * e[4]),
+            "x_m_alpha": xm[0], "x_m_q": xm[1], "x_m_beta": xm[2], "x_m_p": xm[3], "x_m_r": xm[4],
+        }
+        comp_mode = p.compensation
         for i in self.jet_channels:
             nm = INPUT_NAMES[i]
-            s = float(s_all[i])
-            v_eta = 0.0
-            eps = p.epsilon
+            pb = self._PBcols[i]
+            s = e[0] * pb[0] + e[1] * pb[1] + e[2] * pb[2] + e[3] * pb[3] + e[4] * pb[4]
             comp = self.compensators.get(i)
+            eps = p.epsilon
             if comp is not None:
-                eps = max(eps, comp.bound())
+                bnd = comp.bound()
+                if bnd > eps:
+                    eps = bnd
+            v_eta = 0.0
             if self._use_veta:
-                if math.isfinite(s):
+                if s - s == 0.0:  # finite
                     v_eta = -eps * s / (p.rho + abs(s))
                 elif s == s:  # +-inf
                     v_eta = -eps if s > 0 else eps
-            ud = float(u_d[i]) + v_eta
+            ud = u_d[i] + v_eta
             demand = ud + p.u_trim
-            if p.compensation == "none":
-                v = ud  # the jet driven with the desired deflection, no inverse
-            elif p.compensation == "exact":
+            if comp_mode == "none":
+                v = ud  # the jet driven with the desired deflection, no inverse (plant clamps it)
+            elif comp_mode == "exact":
                 assert self.exact_inverse is not None
                 v, flags = self.exact_inverse(demand, alpha)
-                if flags & 12:
+                sat = 1.0 if flags & 8 else (-1.0 if flags & 4 else 0.0)
+                if sat:
                     self.counters_extra[f"saturated_{nm}"] += 1
+                log[f"sat_{nm}"] = sat
             else:
                 assert comp is not None
                 v = comp.command(demand, alpha)
                 if comp.saturated:
                     self.counters_extra[f"saturated_{nm}"] += 1
-                if p.adapt and comp.adapt(dt, s):
+                if comp.adapt(dt, s, enabled=p.adapt):
                     self.counters_extra["adapt_steps"] += 1
-                elif not p.adapt:
-                    comp.adapt(0.0, math.nan)  # refresh slope/u_hat for the log only
+                om = comp.omega()
                 log[f"u_hat_{nm}"] = comp.u_hat - p.u_trim
                 log[f"slope_{nm}"] = comp.slope
                 log[f"sat_{nm}"] = float(comp.saturated)
                 log[f"bound_{nm}"] = comp.bound()
+                log[f"theta_N_norm_{nm}"] = om[1]
+                log[f"theta_s_norm_{nm}"] = om[2]
             out[i] = v
             u_d[i] = ud
             log[f"v_eta_{nm}"] = v_eta
-            log[f"eps_{nm}"] = eps
-        for i, nm in enumerate(INPUT_NAMES):
-            log[f"u_d_{nm}"] = float(u_d[i])
-        if np.all(np.isfinite(r_vec)):
+            log[f"s_{nm}"] = s
+        log["u_d_delta_e"], log["u_d_delta_a"], log["u_d_delta_r"] = u_d
+        if r_vec[0] - r_vec[0] == 0.0 and r_vec[1] - r_vec[1] == 0.0 and r_vec[2] - r_vec[2] == 0.0:
             self._r_last = r_vec
-        return out
+        return np.array(out)
 
     def log(self) -> dict[str, float]:
-        """Signals of the last sample: ``x_m_<state>``, ``e_norm``, ``alpha_deg``,
-        ``u_d_<input>`` (desired deflection incl. ``v_eta``), and per jet channel ``v_eta_``,
-        ``eps_``; adaptive ones also ``u_hat_`` (``N_hat(v, alpha) - u_trim``), ``slope_``,
-        ``sat_`` (-1/0/+1) and ``bound_`` (``beta_hat^T Omega``)."""
+        """Signals of the last sample (all floats).
+
+        ``x_m_<state>`` (reference model at the sample time), ``e_norm`` (``||x - x_m||``),
+        ``alpha_deg``, ``u_d_<input>`` (desired deflection incl. ``v_eta`` [deg]); per jet
+        channel ``v_eta_<input>``, ``s_<input>`` (``c e^T P B_i``); per exact/adaptive channel
+        ``sat_<input>`` (-1/0/+1); per adaptive channel ``u_hat_<input>``
+        (``N_hat(v, alpha) - u_trim`` [deg]), ``slope_<input>`` (``dN_hat/dv``),
+        ``bound_<input>`` (``beta_hat^T Omega``), ``theta_N_norm_<input>``,
+        ``theta_s_norm_<input>``.
+        """
         return dict(self._last)
 
 
 # --------------------------------------------------------------------------------- metrics
-def _tracking_error(result: Any) -> FloatArray:
+def state_tracking_error(result: Any) -> FloatArray:
+    """``x - x_m`` per sample, shape (N, 5), from a run's ``x`` and logged ``x_m_*`` extras."""
     ex = result.extras
     try:
         xm = np.column_stack([np.asarray(ex[f"x_m_{n}"], dtype=float) for n in STATE_NAMES])
@@ -680,27 +840,30 @@ def _tracking_error(result: Any) -> FloatArray:
 
 
 def aircraft_metrics(result: Any, settle_time: float = 0.0) -> dict[str, Any]:
-    """State tracking error ``||x - x_m||`` (2-norm per sample) of an aircraft run.
+    """State tracking error ``||x - x_m||`` (2-norm over the 5 states, per sample) of a run.
 
     Parameters
     ----------
     result : SimResult
         A run of :class:`AircraftJetController` (``x_m_*`` in ``result.extras``).
     settle_time : float
-        Start [s] of the "settled" window.
+        Start [s] of the "settled" window (the scenario's ``settle_time``).
 
     Returns
     -------
     dict
         ``rms_state_error``, ``max_state_error`` (whole run), ``rms_state_error_settled``,
         ``max_state_error_settled`` (``t >= settle_time``), ``rms_state_error_per_state`` and
-        ``..._settled`` (lists over ``alpha, q, beta, p, r``), ``state_names`` and, for adaptive
-        jet channels, ``saturated_fraction_<input>``.
+        ``rms_state_error_per_state_settled`` (lists over ``state_names``), ``settle_time``;
+        for every channel with a logged ``sat_<input>``, ``saturated_fraction_<input>``.
+        Units: the plant's state units (rad, rad/s).
     """
-    E = _tracking_error(result)
+    E = state_tracking_error(result)
     t = np.asarray(result.t, dtype=float)
     nrm = np.sqrt(np.sum(E**2, axis=1))
     s = t >= settle_time
+    if not np.any(s):
+        raise ValueError(f"settle_time: {settle_time} is after the last sample {t[-1]}")
     out: dict[str, Any] = {
         "state_names": list(STATE_NAMES),
         "settle_time": float(settle_time),
@@ -721,7 +884,8 @@ def aircraft_metrics(result: Any, settle_time: float = 0.0) -> dict[str, Any]:
 def applied_deflections(plant: Any, result: Any) -> FloatArray:
     """Deflections ``u`` [deg] the airframe received at each sample, shape (N, 3).
 
-    ``plant.effective_input(x, v)`` per sample (the true jet map; for plots like Fig 6.6).
+    ``plant.effective_input(x, v)`` per sample (the true jet map, unknown to the controller);
+    the command itself for a plant without it. For plots like Fig 6.6.
     """
     X = np.asarray(result.x, dtype=float)
     U = np.asarray(result.u, dtype=float)
@@ -729,7 +893,3 @@ def applied_deflections(plant: Any, result: Any) -> FloatArray:
     if eff is None:
         return U.copy()
     return np.array([eff(X[k], U[k]) for k in range(len(X))])
-
-
-def _as_int_tuple(chans: Sequence[int]) -> tuple[int, ...]:
-    return tuple(int(c) for c in chans)

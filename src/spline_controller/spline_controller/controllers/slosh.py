@@ -336,26 +336,57 @@ class SlidingSplineController(ControllerBase):
         super().__init__(n_inputs=n_u)
 
     # ------------------------------------------------------------------ set-up helpers
+    def _entry_range(self, i: int, j: int) -> tuple[float, float]:
+        """Range of the normalised entry ``A_ij = g_hat_ij * scale_j / accel_scale_i`` over every
+        estimate in the box and every state: by the partition of unity, ``g_hat_ij(x)`` is a convex
+        combination of its coefficients, so it lies in ``[min lower, max upper]``."""
+        g = self.g_hat[i][j]
+        if isinstance(g, AdaptiveSpline):
+            lo, hi = float(np.min(g.lower)), float(np.max(g.upper))
+        else:
+            lo = hi = float(g)
+        f = self._scale[j] * self._inv_acc[i]
+        return lo * f, hi * f
+
+    def sigma_min_bound(self) -> float | None:
+        """A lower bound on the smallest singular value of the normalised allocation matrix over
+        all estimates in the projection boxes (``None`` when not computed: more than two channels
+        or a non-square matrix). If it is ``>= g_floor`` the damping guard can never fire.
+
+        1 x m: ``|A| >= min |A_1j|`` over the entry that stays farthest from zero. 2 x 2: ``det A``
+        is multilinear in the entries, so its extremes over the entry box are at the 16 vertices;
+        ``sigma_min >= min|det A| / max ||A||_F`` (the Frobenius norm is convex: also a vertex)."""
+        nc, nv = len(self.channels), self.n_virtual
+        if nc == 1:
+            best = 0.0
+            for j in range(nv):
+                lo, hi = self._entry_range(0, j)
+                best = max(best, 0.0 if lo <= 0.0 <= hi else min(abs(lo), abs(hi)))
+            return best
+        if nc == 2 and nv == 2:
+            import itertools
+
+            rng = [self._entry_range(i, j) for i in range(2) for j in range(2)]
+            dets, fro = [], []
+            for a00, a01, a10, a11 in itertools.product(*rng):
+                dets.append(a00 * a11 - a01 * a10)
+                fro.append(math.sqrt(a00 * a00 + a01 * a01 + a10 * a10 + a11 * a11))
+            if min(dets) <= 0.0 <= max(dets):
+                return 0.0
+            return min(abs(d) for d in dets) / max(fro)
+        return None
+
     def _warn_box(self) -> None:
-        """Warn once if the projection boxes admit a vanishing normalised gain (the runtime guard
-        then bounds the command; see the module docstring)."""
-        if len(self.channels) != 1:
-            return
-        row = self.g_hat[0]
-        best = 0.0
-        for g, sc in zip(row, self._scale):
-            if isinstance(g, AdaptiveSpline):
-                lo, hi = float(np.min(g.lower)), float(np.max(g.upper))
-                m = 0.0 if lo <= 0.0 <= hi else min(abs(lo), abs(hi))
-            else:
-                m = abs(float(g))
-            best = max(best, m * sc * self._inv_acc[0])
-        if best < self.g_floor:
+        """Warn once if the projection boxes admit a (nearly) singular allocation matrix (the
+        runtime guard then bounds the command; see the module docstring)."""
+        bound = self.sigma_min_bound()
+        if bound is not None and bound < self.g_floor:
             import logging
 
             logging.getLogger(f"spline_controller.{type(self).__name__}").warning(
-                "g_hat: the projection box admits |g_hat| -> 0; commands will be bounded by the "
-                "damped allocation (g_floor=%g) and each such sample counted", self.g_floor)
+                "g_hat: the projection box admits |g_hat| -> 0 (guaranteed sigma_min %.3g < g_floor %g); "
+                "commands will be bounded by the damped allocation and each such sample counted",
+                bound, self.g_floor)
 
     def reset_state(self) -> None:
         self.bank.reset()
@@ -369,7 +400,8 @@ class SlidingSplineController(ControllerBase):
         self._fh = [0.0] * nc
         self._mu = 0.0
         self._v = [0.0] * self.n_virtual
-        self.counters.update({"singular_allocation": 0, "saturated": 0})
+        self._wn = [0.0] * len(self.channels)
+        self.counters.update({"singular_allocation": 0, "saturated": 0, "adapt_skipped": 0})
 
     # ------------------------------------------------------------------ evaluation helpers
     def features_of(self, x: FloatArray) -> list[float]:
@@ -474,6 +506,7 @@ class SlidingSplineController(ControllerBase):
             e_all[i] = e
             self._fh[i] = fh
         y = self._allocate(A, w)
+        self._wn = w
         v = [y[j] * scale[j] for j in range(nv)]
         umax = self._umax
         for j in range(nv):
@@ -483,16 +516,25 @@ class SlidingSplineController(ControllerBase):
                 self.counters["saturated"] += 1
                 self._log.warning("saturated", f"t={t}: command {j} limited to +-{lim:g}")
         self._v = v
+        finite = all(map(math.isfinite, s_all)) and all(map(math.isfinite, v))
         if self.adapt:
-            # One explicit-Euler step of every law, then projection, on the regressors cached by
-            # bank.evaluate above: f_hat_i with s_i, g_hat_ij with s_i v_j (the u_j factor).
-            self.bank.adapt(dt, [s_all[i] * (v[j] if j >= 0 else 1.0) for i, j in self._sig_map])
-            for i, b in enumerate(self.bounds):
-                if b is not None:
-                    b.adapt(dt, s_all[i])
+            if finite:
+                # One explicit-Euler step of every law, then projection, on the regressors cached
+                # by bank.evaluate above: f_hat_i with s_i, g_hat_ij with s_i v_j (the u_j factor).
+                skipped = self.bank.adapt(dt, [s_all[i] * (v[j] if j >= 0 else 1.0) for i, j in self._sig_map])
+                for i, b in enumerate(self.bounds):
+                    if b is not None:
+                        b.adapt(dt, s_all[i])
+            else:
+                skipped = 1
+            if skipped:
+                self.counters["adapt_skipped"] += 1
+                self._log.warning("adapt_skipped", f"t={t}: non-finite adaptation signal; estimates not updated")
         for i, ch in enumerate(self.channels):
             if ch.c_int:
-                self._int[i] += dt * e_all[i]
+                new = self._int[i] + dt * e_all[i]
+                if math.isfinite(new):
+                    self._int[i] = new
         if self._P is None:
             return np.array(v)
         return np.array([sum(pj * vj for pj, vj in zip(row, v)) for row in self._P])
@@ -502,6 +544,11 @@ class SlidingSplineController(ControllerBase):
     def sliding(self) -> list[float]:
         """``s_i`` of the last update (per channel)."""
         return list(self._s)
+
+    @property
+    def normalised_demand(self) -> list[float]:
+        """``w = D^-1 W`` of the last update (the allocation's right-hand side)."""
+        return list(self._wn)
 
     @property
     def virtual_command(self) -> list[float]:

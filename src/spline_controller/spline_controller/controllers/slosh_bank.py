@@ -65,10 +65,14 @@ class _Member:
         else:
             self.w = list(self.theta0)
 
-    def theta(self) -> FloatArray:
+    def raw_theta(self) -> FloatArray:
         if self.leaky:
             return np.array(self.anchor) + self.c * np.array(self.w)
         return np.array(self.w)
+
+    def theta(self) -> FloatArray:
+        # anchor + c w may sit one rounding error outside a bound the step clipped to: clip it
+        return np.clip(self.raw_theta(), self.src.lower, self.src.upper)
 
 
 class SplineBank:
@@ -178,14 +182,22 @@ class SplineBank:
         return out
 
     # ------------------------------------------------------------------ laws
-    def adapt(self, dt: float, signals: Sequence[float]) -> None:
+    def adapt(self, dt: float, signals: Sequence[float]) -> int:
         """One step of ``theta_j' = Gamma_j (phi_j signal_j - sigma_j (theta_j - theta_j^0))`` for
         every member ``j``, then projection of the active components (the regressors are the
-        ones cached by the last :meth:`evaluate`)."""
+        ones cached by the last :meth:`evaluate`).
+
+        A member whose step ``dt * signal * gamma`` is not finite is left unchanged (no NaN can
+        enter an estimate); returns how many were skipped."""
         reg = self._reg
+        skipped = 0
+        lim = 1e300
         for m, sig in zip(self._m, signals):
             idx, phi = reg[m.group]
             w, lo, hi = m.w, m.lo, m.hi
+            if not -lim < dt * sig * (m.g0 or max(m.gam)) < lim:
+                skipped += 1
+                continue
             if not m.leaky:
                 gl = m.gam
                 gain = dt * sig
@@ -215,16 +227,32 @@ class SplineBank:
                 th = a[i] + c * w[i] + gain * p
                 th = lo[i] if th < lo[i] else (hi[i] if th > hi[i] else th)
                 w[i] = (th - a[i]) / c
+        return skipped
 
     # ------------------------------------------------------------------ introspection
     def theta(self, j: int) -> FloatArray:
         """Coefficients of member ``j``, shape (size_j,)."""
         return self._m[j].theta()
 
+    def set_theta(self, j: int, theta: FloatArray) -> None:
+        """Overwrite member ``j``'s coefficients (clipped to its box), e.g. to test adversarial
+        estimates."""
+        m = self._m[j]
+        th = np.clip(np.asarray(theta, dtype=float).reshape(-1), m.src.lower, m.src.upper)
+        if th.shape != (len(m.w),):
+            raise ValueError(f"theta: expected shape ({len(m.w)},), got {th.shape}")
+        m.c = 1.0
+        m.w = (th - np.array(m.anchor)).tolist() if m.leaky else th.tolist()
+
+    def member(self, j: int) -> AdaptiveSpline:
+        """The template :class:`AdaptiveSpline` of member ``j`` (basis, gains, box)."""
+        return self._m[j].src
+
     def in_boxes(self) -> bool:
         """Every member's coefficients finite and inside its box."""
         for m in self._m:
-            th = m.theta()
-            if not (np.all(np.isfinite(th)) and np.all(th >= m.src.lower) and np.all(th <= m.src.upper)):
+            th = m.raw_theta()  # the stored value, allowing only the representation's rounding
+            tol = 1e-12 * np.maximum(1.0, np.maximum(np.abs(m.src.lower), np.abs(m.src.upper)))
+            if not (np.all(np.isfinite(th)) and np.all(th >= m.src.lower - tol) and np.all(th <= m.src.upper + tol)):
                 return False
         return True

@@ -134,7 +134,7 @@ class SeedSISOController(ControllerBase):
         if not abs(u) <= self.u_max:
             self.counters["saturated"] += 1
             u = math.copysign(self.u_max, u) if not math.isnan(u) else 0.0
-        if self.adapt:
+        if self.adapt and math.isfinite(u):
             for a in self.est:
                 if isinstance(a, AdaptiveSpline):
                     a.adapt_normalized(dt, 0.0, self.kappa)  # epsilon = theta_hat^T phi (the seed's)

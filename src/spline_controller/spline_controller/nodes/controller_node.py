@@ -15,7 +15,7 @@ import numpy as np
 
 from spline_msgs_py import runtime, topics
 from spline_plant.nodes.common import (
-    DiagnosticsPublisher, ReadyReporter, Rejections, declare_run_parameters, encode, layouts_for, writer_qos,
+    DiagnosticsPublisher, ReadyReporter, Rejections, declare_run_parameters, encode_cdr, layouts_for, writer_qos,
 )
 
 from ..builders import build_controller, build_reference
@@ -42,10 +42,11 @@ class ControllerNode(runtime.Node):
         self.cmd_pub = self.create_publisher(topics.CONTROLLER_COMMAND.msg_type, topics.CONTROLLER_COMMAND.name,
                                              writer_qos(topics.CONTROLLER_COMMAND))
         self.diag = DiagnosticsPublisher(self, topics.CONTROLLER_DIAGNOSTICS)
+        # raw: CDR bytes straight into convert.decode (no IDL deserialization on the hot path)
         self.create_subscription(topics.PLANT_STATE.msg_type, topics.PLANT_STATE.name, self.on_state,
-                                 topics.PLANT_STATE.qos)
+                                 topics.PLANT_STATE.qos, raw=True)
         self.ref_sub = self.create_subscription(topics.REFERENCE.msg_type, topics.REFERENCE.name, self.on_reference,
-                                                topics.REFERENCE.qos)
+                                                topics.REFERENCE.qos, raw=True)
         self.create_timer(1.0, self.publish_diagnostics)
         need_cmd = int(self.declare_parameter("ready_command_subscribers", 0,
                                               "report READY once /controller/command has this many subscribers").value)
@@ -55,6 +56,7 @@ class ControllerNode(runtime.Node):
                                    and self.ref_sub.get_publisher_count() >= need_ref)
         self._last_t = None
         self._last_u = None
+        self._cpu0: float | None = None  # CPU time at the first state (run CPU without start-up)
 
     def _warm_up(self, plant) -> None:
         """One throw-away update (compiles kernels, fills caches), then reset."""
@@ -63,11 +65,13 @@ class ControllerNode(runtime.Node):
         self.controller.reset()
 
     def on_state(self, msg) -> None:
+        if self._cpu0 is None:
+            self._cpu0 = time.process_time()
         got = self.rejects.decode(topics.PLANT_STATE.name, msg, self.layouts.state)
         if got is None:
             return
         if got[0] == self._last_t:  # a retransmitted state (lockstep retry): resend, do not re-adapt
-            self.cmd_pub.publish(encode(self.layouts.command, self._last_t, self._last_u))
+            self.cmd_pub.publish(encode_cdr(self.layouts.command, self._last_t, self._last_u))
             self.resent += 1
             return
         self.compute(self.sync.add_state(got[0], got[1][: self.n_x]))
@@ -82,7 +86,7 @@ class ControllerNode(runtime.Node):
             return
         t, x, r = match
         u = self.controller.update(t, self.dt, x, r)
-        self.cmd_pub.publish(encode(self.layouts.command, t, u))
+        self.cmd_pub.publish(encode_cdr(self.layouts.command, t, u))
         self.published += 1
         self._last_t, self._last_u = t, u
 
@@ -104,7 +108,8 @@ class ControllerNode(runtime.Node):
             if not hasattr(self, "diag"):  # start-up failed half-way: nothing to report
                 return
             self.publish_diagnostics()
-            print(json.dumps({"controller_done": {"cpu_s": time.process_time()}}), flush=True)
+            cpu = time.process_time()
+            print(json.dumps({"controller_done": {"cpu_s": cpu, "cpu_s_run": cpu - (self._cpu0 or 0.0)}}), flush=True)
         finally:
             super().destroy_node()
 

@@ -13,7 +13,7 @@ import time
 
 from spline_msgs_py import runtime, topics
 from spline_plant.nodes.common import (
-    DiagnosticsPublisher, ReadyReporter, Rejections, declare_run_parameters, encode, layouts_for, writer_qos,
+    DiagnosticsPublisher, ReadyReporter, Rejections, declare_run_parameters, encode_cdr, layouts_for, writer_qos,
 )
 
 from ..builders import build_reference
@@ -33,7 +33,8 @@ class ReferenceNode(runtime.Node):
         self.pub = self.create_publisher(topics.REFERENCE.msg_type, topics.REFERENCE.name, writer_qos(topics.REFERENCE))
         self.diag = DiagnosticsPublisher(self, topics.REFERENCE_DIAGNOSTICS)
         self.create_subscription(topics.PLANT_STATE.msg_type, topics.PLANT_STATE.name, self.on_state,
-                                 topics.PLANT_STATE.qos)
+                                 topics.PLANT_STATE.qos, raw=True)  # CDR bytes into convert.decode
+        self._cpu0: float | None = None  # CPU time at the first state (run CPU without start-up)
         self.create_timer(1.0, self.publish_diagnostics)
         need = int(self.declare_parameter("ready_subscribers", 0,
                                           "report READY once /reference has this many subscribers").value)
@@ -41,11 +42,13 @@ class ReferenceNode(runtime.Node):
 
     def send(self, k: int) -> None:
         t = k * self.dt
-        self.pub.publish(encode(self.layouts.reference, t, self.reference.evaluate(t).ravel()))
+        self.pub.publish(encode_cdr(self.layouts.reference, t, self.reference.evaluate(t).ravel()))
         self.published += 1
         self.last_k = k
 
     def on_state(self, msg) -> None:
+        if self._cpu0 is None:
+            self._cpu0 = time.process_time()
         got = self.rejects.decode(topics.PLANT_STATE.name, msg, self.layouts.state)
         if got is None:
             return
@@ -65,7 +68,8 @@ class ReferenceNode(runtime.Node):
             if not hasattr(self, "diag"):  # start-up failed half-way: nothing to report
                 return
             self.publish_diagnostics()
-            print(json.dumps({"reference_done": {"cpu_s": time.process_time()}}), flush=True)
+            cpu = time.process_time()
+            print(json.dumps({"reference_done": {"cpu_s": cpu, "cpu_s_run": cpu - (self._cpu0 or 0.0)}}), flush=True)
         finally:
             super().destroy_node()
 
