@@ -2,7 +2,8 @@
 """Median cost of one slosh-controller update (µs), on the states of a real closed-loop run.
 
 Run: ``.venv/bin/python bench/slosh_step.py [--quick] [SCENARIO ...]``
-(default: ``slosh_siso_sin`` and ``slosh_gimbal_track``; goals 100 µs and 250 µs).
+(default: ``slosh_siso_sin``, ``slosh_gimbal_track``, ``slosh_multimass_robust`` and the seed-law
+demonstration ``slosh_siso_seed_sin``; goals 100 µs for the SISO and 250 µs for the gimbal design).
 
 Method: the scenario is simulated once (shortened to ``--horizon`` seconds) to record the
 states and references the controller really sees; then ``controller.update`` is replayed on them
@@ -25,7 +26,7 @@ from spline_controller.builders import build_controller, build_reference
 from spline_plant.engine import evaluate_reference, simulate
 from spline_plant.scenario import load_scenario
 
-GOALS_US = {"slosh_siso": 100.0, "slosh_gimbal": 250.0}
+GOALS_US = {"slosh_siso_adaptive": 100.0, "slosh_gimbal_adaptive": 250.0}
 
 
 def machine() -> str:
@@ -59,7 +60,8 @@ def bench(name: str, horizon: float, repeats: int) -> tuple[float, float, str]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("scenarios", nargs="*", default=["slosh_siso_sin", "slosh_gimbal_track"])
+    ap.add_argument("scenarios", nargs="*", default=["slosh_siso_sin", "slosh_gimbal_track", "slosh_multimass_robust",
+                                                       "slosh_siso_seed_sin"])
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
     ap.add_argument("--horizon", type=float, default=20.0, help="seconds of closed loop to replay")
     args = ap.parse_args()
@@ -69,8 +71,8 @@ def main() -> None:
     for name in args.scenarios:
         med, p90, model = bench(name, args.horizon, 1 if args.quick else 3)
         kind = load_scenario(name).raw["controller"]["type"]
-        goal = GOALS_US.get("slosh_gimbal" if "gimbal" in model or "multimass" in model else "slosh_siso")
-        print(f"| {name} | {model} | {kind} | {med:.1f} | {p90:.1f} | {goal:.0f} |")
+        goal = GOALS_US.get(kind)
+        print(f"| {name} | {model} | {kind} | {med:.1f} | {p90:.1f} | {f'{goal:.0f}' if goal else '- (demo)'} |")
 
 
 if __name__ == "__main__":

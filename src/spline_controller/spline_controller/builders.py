@@ -192,3 +192,4 @@ def _scalar_tracking(params: Mapping[str, Any], plant, scenario, field: str):
 
 CONTROLLER_BUILDERS.update({"scalar_tracking": _scalar_tracking})
 from . import builders_slosh  # noqa: E402,F401
+from . import builders_aircraft  # noqa: E402,F401  (registers aircraft_jet_inverse)

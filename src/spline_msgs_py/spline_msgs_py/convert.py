@@ -20,12 +20,25 @@ comparison, one array conversion and one finiteness check.  Rejections raise a
 
 Works with both backends' message classes (``rclpy`` stores ``float64[]`` as
 ``array.array('d')``, the Cyclone adapter as ``list``).
+
+Hot path without message objects: :func:`encode_cdr` returns the serialized CDR bytes of the
+same message (byte for byte what either backend's serializer writes), ready for
+``publisher.publish(bytes)``; :func:`decode` also accepts the CDR bytes a ``raw=True``
+subscription delivers. Both skip the Python-level IDL (de)serializer (~20-30 us per message on
+the dev machine) for ~1-3 us: the part of the bytes in front of ``data`` is a constant of the
+layout (:attr:`SignalLayout.cdr_prefix`), so encoding is one concatenation and decoding one
+comparison plus one ``numpy.frombuffer``. Bytes that do not start with that prefix (another
+label, length, endianness or encoding) go through the full deserializer and the message checks,
+so the accepted samples and the rejection reasons are exactly those of the message path.
+:func:`clock_cdr` does the same for ``rosgraph_msgs/Clock``.
 """
 
 from __future__ import annotations
 
 import array
+import math
 import re
+import struct
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
@@ -33,7 +46,8 @@ import numpy as np
 
 __all__ = [
     "SplineMsgsError", "MessageRejected", "WrongLength", "LabelMismatch", "NonFinite",
-    "MalformedLayout", "REJECT_REASONS", "SignalLayout", "TIME_ELEMENT", "encode", "decode",
+    "MalformedLayout", "REJECT_REASONS", "SignalLayout", "TIME_ELEMENT", "encode", "decode", "encode_cdr",
+    "clock_cdr", "CDR_HEADER",
 ]
 
 
@@ -90,6 +104,30 @@ REJECT_REASONS: tuple[str, ...] = (MalformedLayout.reason, LabelMismatch.reason,
 #: The first element of every label.
 TIME_ELEMENT = "t[s]"
 
+#: Encapsulation header of every message the stack writes: XCDR1 (classic CDR), little endian.
+CDR_HEADER = b"\x00\x01\x00\x00"
+
+_isfinite = math.isfinite
+_U32 = struct.Struct("<I")
+_F64 = struct.Struct("<d")
+_CLOCK = struct.Struct("<4siI")  # header, builtin_interfaces/Time {int32 sec, uint32 nanosec}
+
+
+def _cdr_prefix(label: str, n: int) -> bytes:
+    """XCDR1 little-endian bytes of a one-dimension ``Float64MultiArray`` up to ``data[0]``.
+
+    Offsets are relative to the end of the 4-byte encapsulation header (CDR alignment origin):
+    ``dim`` sequence length 1; ``label`` (uint32 length incl. NUL, UTF-8, NUL); pad to 4;
+    ``size``; ``stride``; ``data_offset`` 0; ``data`` length; pad to 8 for the doubles.
+    """
+    text = label.encode("utf-8") + b"\0"
+    body = _U32.pack(1) + _U32.pack(len(text)) + text
+    body += b"\0" * (-len(body) % 4)
+    body += _U32.pack(n) + _U32.pack(n) + _U32.pack(0) + _U32.pack(n)
+    body += b"\0" * (-len(body) % 8)
+    return CDR_HEADER + body
+
+
 _NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_.]*\Z")
 _UNIT_RE = re.compile(r"[^\[\],\s]*\Z")
 _ELEMENT_RE = re.compile(r"([^\[\],]*)\[([^\[\],]*)\]\Z")
@@ -123,6 +161,8 @@ class SignalLayout:
     names: tuple[str, ...]
     units: tuple[str, ...]
     _label: str = field(init=False, repr=False, compare=False)
+    _prefix: bytes = field(init=False, repr=False, compare=False)
+    _values: struct.Struct = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         names = tuple(self.names)
@@ -144,6 +184,8 @@ class SignalLayout:
                 raise ValueError(f"units: {unit!r} may not contain '[', ']', ',' or whitespace")
         label = ",".join([TIME_ELEMENT] + [f"{n}[{u}]" for n, u in zip(names, units)])
         object.__setattr__(self, "_label", label)
+        object.__setattr__(self, "_prefix", _cdr_prefix(label, 1 + len(names)))
+        object.__setattr__(self, "_values", struct.Struct(f"<{1 + len(names)}d"))
 
     @classmethod
     def from_pairs(cls, pairs: Sequence[tuple[str, str]]) -> "SignalLayout":
@@ -159,6 +201,12 @@ class SignalLayout:
     def size(self) -> int:
         """``len(data)`` of every message: ``1 + len(names)``."""
         return 1 + len(self.names)
+
+    @property
+    def cdr_prefix(self) -> bytes:
+        """Serialized bytes (XCDR1, little endian, header included) of every message of this
+        layout up to ``data[0]``; the message is this prefix plus ``size`` little-endian doubles."""
+        return self._prefix
 
     def __len__(self) -> int:
         """Number of values (excluding ``t``)."""
@@ -251,13 +299,88 @@ def encode(layout: SignalLayout, t: float, values: Sequence[float] | np.ndarray)
                data=data if backend == "cyclone" else array.array("d", data))
 
 
+def encode_cdr(layout: SignalLayout, t: float, values: Sequence[float] | np.ndarray) -> bytes:
+    """The serialized CDR bytes of ``encode(layout, t, values)``, without building the message.
+
+    Byte for byte what the backends' serializers write for that message (XCDR1, little
+    endian, 4-byte header included); publish them with ``publisher.publish(data)``.
+
+    Parameters
+    ----------
+    layout : SignalLayout
+    t : float
+        Exact sample time [s].
+    values : array_like, shape (len(layout),)
+        Values in the layout's units (non-finite values are sent as they are).
+
+    Returns
+    -------
+    bytes
+        ``layout.cdr_prefix`` followed by ``t`` and ``values`` as little-endian float64.
+
+    Raises
+    ------
+    ValueError
+        If ``values`` does not have shape ``(len(layout),)``.
+    """
+    arr = np.asarray(values, dtype="<f8")
+    if arr.shape != (len(layout.names),):
+        raise ValueError(f"values: expected shape ({len(layout.names)},) for layout {layout.label!r}, "
+                         f"got {arr.shape}")
+    return layout._prefix + _F64.pack(t) + arr.tobytes()
+
+
+def clock_cdr(time_ns: int) -> bytes:
+    """Serialized CDR bytes (XCDR1, little endian, header included) of ``rosgraph_msgs/Clock``.
+
+    Parameters
+    ----------
+    time_ns : int
+        Time [ns] >= 0, split into ``clock.sec`` (int32) and ``clock.nanosec`` (uint32) as ROS does.
+
+    Raises
+    ------
+    ValueError
+        If ``time_ns`` is negative or its seconds do not fit an int32.
+    """
+    sec, nanosec = divmod(int(time_ns), 1_000_000_000)
+    if not 0 <= sec < 2**31:
+        raise ValueError(f"time_ns: {time_ns} outside [0, 2**31 s)")
+    return _CLOCK.pack(CDR_HEADER, sec, nanosec)
+
+
+def _decode_cdr(data: bytes | bytearray | memoryview, layout: SignalLayout) -> tuple[float, np.ndarray]:
+    prefix = layout._prefix
+    values = layout._values
+    lp = len(prefix)
+    if len(data) == lp + values.size and (data.startswith(prefix) if type(data) is bytes
+                                          else bytes(data[:lp]) == prefix):
+        got = values.unpack_from(data, lp)
+        if not all(map(_isfinite, got)):
+            elements = layout._label.split(",")
+            bad = [elements[i] for i, v in enumerate(got) if not _isfinite(v)]
+            raise NonFinite(f"non-finite element(s) {bad}")
+        return got[0], np.array(got[1:], dtype=np.float64)
+    # Not the expected bytes: decode the message in full, so the reason is the message path's.
+    from spline_msgs_py import msg  # deferred: selects the backend on first use
+
+    try:
+        message = msg.deserialize(bytes(data), msg.Float64MultiArray)
+    except Exception as exc:  # noqa: BLE001 - truncated or garbled bytes
+        raise MalformedLayout(f"cannot deserialize {len(data)} bytes as Float64MultiArray: {exc}") from None
+    return decode(message, layout)
+
+
 def decode(message: Any, layout: SignalLayout) -> tuple[float, np.ndarray]:
     """Check a received ``Float64MultiArray`` against ``layout`` and unpack it.
 
     Parameters
     ----------
-    message : Float64MultiArray
-        Either backend's class (``data`` a list or an ``array.array('d')``).
+    message : Float64MultiArray or bytes
+        Either backend's class (``data`` a list or an ``array.array('d')``), or its serialized
+        CDR bytes (header included) as a ``raw=True`` subscription delivers them; bytes equal
+        to what :func:`encode_cdr` writes are unpacked directly, anything else is deserialized
+        and checked like a message (same reasons).
     layout : SignalLayout
         Expected layout.
 
@@ -278,7 +401,11 @@ def decode(message: Any, layout: SignalLayout) -> tuple[float, np.ndarray]:
         ``len(data)``, ``size`` or ``stride`` differs from ``layout.size``.
     NonFinite
         ``t`` or a value is NaN or infinite.
+    MalformedLayout
+        Also for bytes that cannot be deserialized as a ``Float64MultiArray``.
     """
+    if isinstance(message, (bytes, bytearray, memoryview)):
+        return _decode_cdr(message, layout)
     msg_layout = message.layout
     dims = msg_layout.dim
     if len(dims) != 1 or msg_layout.data_offset != 0:

@@ -107,15 +107,17 @@ class NodeProcess:
         return None
 
 
-def _cpu(p: NodeProcess) -> float | None:
+def _cpu(p: NodeProcess, key: str = "cpu_s") -> float | None:
+    """CPU seconds a node reported when it ended: ``cpu_s`` (whole process) or ``cpu_s_run``
+    (since its first sample: the run without start-up)."""
     for line in reversed(p.output):
-        if line.startswith("{") and "cpu_s" in line:
+        if line.startswith("{") and key in line:
             d = json.loads(line)
             for v in d.values():
-                if isinstance(v, dict) and "cpu_s" in v:
-                    return float(v["cpu_s"])
-            if "recorder_cpu_s" in d:
-                return float(d["recorder_cpu_s"])
+                if isinstance(v, dict) and key in v:
+                    return float(v[key])
+            if f"recorder_{key}" in d:
+                return float(d[f"recorder_{key}"])
     return None
 
 
@@ -184,6 +186,7 @@ def launch(
         "recorder": next((p.result("recorder_done") for p in procs if p.name == "recorder"), None),
         "returncodes": {p.name: p.proc.returncode for p in procs},
         "cpu_s": {p.name: _cpu(p) for p in procs},
+        "cpu_run_s": {p.name: _cpu(p, "cpu_s_run") for p in procs},
         "logs": str(log_dir),
     }
     return result

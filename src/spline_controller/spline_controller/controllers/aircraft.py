@@ -61,6 +61,7 @@ __all__ = [
     "AircraftJetController",
     "zoh_reference_model",
     "aircraft_metrics",
+    "state_tracking_error",
     "applied_deflections",
     "HAVE_NUMBA_KERNEL",
 ]
@@ -174,6 +175,10 @@ def _n_law_impl(w, gam, lo, hi, x0, x1, a0, sc0, n0, k0, a1, sc1, n1, k1, stride
                     wj = hi[J]
                 w[J] = wj
 
+
+#: Magnitude beyond which ``s = c e^T P B_i`` is saturated inside the laws (non-physical values;
+#: keeps every increment finite so the projection can act, see :meth:`JetInverseCompensator.adapt`).
+_S_MAX = 1e9
 
 HAVE_NUMBA_KERNEL = False
 _n_law = _n_law_impl
@@ -467,7 +472,9 @@ class JetInverseCompensator:
             raise RuntimeError("call command() before adapt()")
         env = self.envelope
         sat = self.saturated
-        frozen = not enabled or not math.isfinite(s)
+        frozen = not enabled or not math.isfinite(s) or not (0.0 < dt < math.inf)
+        if not frozen and abs(s) > _S_MAX:  # non-physical: keeps every product below finite
+            s = math.copysign(_S_MAX, s)
         if sat and not frozen:
             fm = self.freeze
             if fm == "always" or (fm == "at_limit" and ((sat > 0 and self.v_raw >= env.v_max)
@@ -477,8 +484,6 @@ class JetInverseCompensator:
         nh = self.n_hat
         sg = self._sign
         gain = 0.0 if frozen else dt * sg * s * self.v_raw  # (6.29): +Gamma_N s (theta_s^T B_s) dB_N/dv
-        if gain != gain or abs(gain) == math.inf:
-            gain = 0.0
         out = self._out
         _n_law(nh._w, nh.gamma, nh.lower, nh.upper, self.v, self.alpha, *self._kargs, gain, out)
         self.slope, self.u_hat = float(out[0]), float(out[1])

@@ -1,9 +1,12 @@
 """Adaptive spline sliding-mode controllers for the fuel-slosh spacecraft (seed Chapter 5).
 
 One controller class, :class:`SlidingSplineController`, covers the SISO design of Sec. 5.1
-(output ``theta``, input ``F_T``), the gimbal design of Sec. 5.2 (outputs ``v_z, theta``, inputs
-``delta, F_T, M``) and their use on the multi-mass model (unmodelled slosh modes). The seed's own
-SISO laws, run as literally as they can be run, are in :mod:`.slosh_seed`.
+(output ``theta``, input ``F_T``), the gimbal design of Sec. 5.2 (outputs ``v_z, theta``; the
+controller's inputs are the lateral force and moment ``(F_z, M_c)``, mapped onto
+``(delta, F_T, M)`` by a fixed ``input_map``, see ``builders_slosh.gimbal_null_space_map``) and
+their use on the multi-mass model (unmodelled slosh modes). The seed's own SISO laws, run as
+literally as they can be run, are in :mod:`.slosh_seed`. The live estimates are held by a
+:class:`~.slosh_bank.SplineBank` (shared basis evaluations, laws in plain floats).
 Derivations, departures from the seed and results: ``docs/slosh_control.md``.
 
 Conventions (project-wide): ``e = y - y_d``; ``theta_tilde = theta_hat - theta_star``; B-spline
@@ -40,7 +43,8 @@ mu I)^-1 w``, ``mu = max(0, g_floor^2 - lambda_min(A A^T))``. If ``A A^T`` is we
 ``g_hat``, a rank-deficient estimate, the structurally singular 3x3 gimbal matrix when ``psi`` is
 tracked too) it is Tikhonov-damped and ``|S^-1 v| <= |w| / g_floor``: the command stays bounded
 for *any* estimate, the event is counted (``counters["singular_allocation"]``) and logged at a
-throttled rate.
+throttled rate. A non-finite adaptation signal (overflowing states) skips that step
+(``counters["adapt_skipped"]``): no NaN can enter an estimate.
 """
 from __future__ import annotations
 

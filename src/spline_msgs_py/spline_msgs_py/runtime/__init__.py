@@ -35,6 +35,7 @@ description='', read_only=False)``, ``get_parameter(name).value``, ``set_paramet
 
 from __future__ import annotations
 
+import gc
 import os
 import sys
 from typing import Any, Callable, Sequence
@@ -93,6 +94,13 @@ def run(node_factory: Callable[[], Any], args: Sequence[str] | None = None) -> i
         0 after a normal or signal-triggered shutdown (quietly); 2 if start-up failed
         with a stack error or ``ValueError`` (bad argument, parameter or config: one line on
         stderr naming it).  Exceptions raised by callbacks while spinning propagate.
+
+    Notes
+    -----
+    Once the node is built, everything allocated so far (modules, scenario, node) is moved
+    to the garbage collector's permanent generation (``gc.collect(); gc.freeze()``): a full
+    collection then scans only what the loop allocates, instead of the ~50,000 start-up
+    objects, which took ~40 ms on the dev machine -- a missed sample or 40 at 1 kHz.
     """
     node = None
     prog = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else "node"
@@ -102,6 +110,8 @@ def run(node_factory: Callable[[], Any], args: Sequence[str] | None = None) -> i
             node = node_factory()
             if hasattr(node, "check_parameter_overrides"):
                 node.check_parameter_overrides()
+            gc.collect()
+            gc.freeze()
         except (SplineMsgsError, ValueError) as exc:  # start-up configuration errors: one line
             print(f"{prog}: error: {exc}", file=sys.stderr, flush=True)
             return 2

@@ -114,12 +114,18 @@ class AircraftLinearParams:
     jet : SyntheticJetParams or mapping
         Coefficients of the nonlinearity (shared by every jet channel, (4.6)); a mapping is
         passed to :class:`SyntheticJetParams`.
+    jet_u_trim : float
+        Absolute jet deflection [deg] that corresponds to the linear model's ``u_i = 0`` (the
+        trim): a jet channel applies ``u_i = f(v_i, alpha_deg) - jet_u_trim``. Default 0 (the
+        jet's absolute deflection is the model input). Added for the Ch 6 controller
+        (``docs/aircraft_control.md``): with 0, ``u_i = 0`` is unreachable for ``alpha > 3`` deg.
     """
 
     jet_channels: tuple[int, ...] = ()
     alpha_trim_deg: float = 5.0
     alpha_state_unit: Literal["rad", "deg"] = "rad"
     jet: SyntheticJetParams = dataclasses.field(default_factory=SyntheticJetParams)
+    jet_u_trim: float = 0.0
 
     def __post_init__(self) -> None:
         chans = self.jet_channels
@@ -142,6 +148,10 @@ class AircraftLinearParams:
         if isinstance(a, bool) or not isinstance(a, (int, float)) or not math.isfinite(a):
             raise ValueError(f"alpha_trim_deg: must be a finite number, got {a!r}")
         object.__setattr__(self, "alpha_trim_deg", float(a))
+        ut = self.jet_u_trim
+        if isinstance(ut, bool) or not isinstance(ut, (int, float)) or not math.isfinite(ut):
+            raise ValueError(f"jet_u_trim: must be a finite number, got {ut!r}")
+        object.__setattr__(self, "jet_u_trim", float(ut))
         if self.alpha_state_unit not in ("rad", "deg"):
             raise ValueError(f"alpha_state_unit: must be 'rad' or 'deg', got {self.alpha_state_unit!r}")
         if isinstance(self.jet, Mapping):
@@ -213,15 +223,16 @@ class AircraftLinear(ControlAffinePlant):
     def effective_input(self, x: FloatArray, v: FloatArray) -> FloatArray:
         """Deflections ``u`` [deg] applied to the airframe for plant input ``v``, shape (3,).
 
-        Jet channels map through ``f(v_i, alpha_deg(x))`` (clamped, never NaN); the other
-        channels pass through unchanged.
+        Jet channels map through ``f(v_i, alpha_deg(x)) - jet_u_trim`` (clamped, never NaN); the
+        other channels pass through unchanged.
         """
         u = np.array(v, dtype=float)
         if self.jet is not None:
             al = self.params.alpha_trim_deg + self._scale * float(x[0])
             fs = self.jet.f_scalar
+            ut = self.params.jet_u_trim
             for i in self.jet_channels:
-                u[i] = fs(float(u[i]), al)
+                u[i] = fs(float(u[i]), al) - ut
         return u
 
     def f(self, t: float, x: FloatArray) -> FloatArray:

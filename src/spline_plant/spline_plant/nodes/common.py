@@ -12,13 +12,13 @@ from typing import Any
 import numpy as np
 
 from spline_msgs_py import topics
-from spline_msgs_py.convert import MessageRejected, SignalLayout, decode, encode
+from spline_msgs_py.convert import MessageRejected, SignalLayout, clock_cdr, decode, encode, encode_cdr
 
 from ..engine import ControlAffinePlant
 from ..scenario import Scenario, ScenarioError, load_scenario
 
 __all__ = ["writer_qos", "ReadyReporter", "NodeConfig", "declare_run_parameters", "Layouts", "layouts_for", "Rejections",
-           "DiagnosticsPublisher", "decode", "encode"]
+           "DiagnosticsPublisher", "decode", "encode", "encode_cdr", "clock_cdr"]
 
 MODES = ("realtime", "lockstep")
 WRITER_DEPTH = 1000  # samples a writer keeps for retransmission (1 s at 1 kHz)
@@ -115,6 +115,8 @@ class Rejections:
         return sum(self.counts.values())
 
     def decode(self, topic: str, msg: Any, layout: SignalLayout) -> tuple[float, np.ndarray] | None:
+        """``convert.decode`` of a message or of its CDR bytes (``raw=True`` subscriptions: the hot
+        path, no IDL deserialization); None, counted and logged, if it is rejected."""
         try:
             return decode(msg, layout)
         except MessageRejected as exc:

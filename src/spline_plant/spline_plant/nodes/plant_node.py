@@ -14,10 +14,10 @@ import time
 import numpy as np
 
 from spline_msgs_py import runtime, topics
-from spline_msgs_py.msg import Clock, Time
+from spline_msgs_py.msg import Clock
 
 from ..stepper import LATE, SAFE, PlantStepper, StepperConfig
-from .common import DiagnosticsPublisher, Rejections, declare_run_parameters, encode, layouts_for, writer_qos
+from .common import DiagnosticsPublisher, Rejections, clock_cdr, declare_run_parameters, encode_cdr, layouts_for, writer_qos
 
 
 class PlantNode(runtime.Node):
@@ -43,7 +43,9 @@ class PlantNode(runtime.Node):
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK_TOPIC.name, writer_qos(topics.CLOCK_TOPIC))
         self.diag = DiagnosticsPublisher(self, topics.PLANT_DIAGNOSTICS)
         self.cmd_sub = self.create_subscription(topics.CONTROLLER_COMMAND.msg_type, topics.CONTROLLER_COMMAND.name,
-                                                self.on_command, topics.CONTROLLER_COMMAND.qos)
+                                                self.on_command, topics.CONTROLLER_COMMAND.qos, raw=True)
+        self._dt_ns = int(round(scn.dt * 1e9))
+        self._cpu0 = 0.0
         self.published = 0
         self.retransmits = 0
         self.max_retries = int(self.declare_parameter(
@@ -55,23 +57,27 @@ class PlantNode(runtime.Node):
         self.timer = self.create_timer(period, self.on_timer)
         self.create_timer(0.5, lambda: self.started and self.diag.publish(self.stepper.t, self.counters()))
         self._wait_started = time.monotonic()
-        self._sent_at = 0.0
+        # state-to-command latency of every sample (late commands too): first send of x_k -> its command
+        self._sent_at = np.zeros(self.stepper.cfg.n_steps + 1)  # monotonic time [s] x_k was first sent
+        self._sent_k = -1
         self._lat = np.empty(self.stepper.cfg.n_steps + 1)
         self._lat_n = 0
+        self._lat_k = 0  # next sample whose latency is still to be measured
         self._t_first = 0.0
         self._last_progress = time.monotonic()
 
     # -- helpers ---------------------------------------------------------------------------------
     def publish_sample(self) -> None:
+        # x_k first (the controller waits for it), then /clock = t_k; both as CDR bytes
         st = self.stepper
-        t = st.t
-        sec = int(st.k * round(st.cfg.dt * 1e9) // 1_000_000_000)
-        nsec = int(st.k * round(st.cfg.dt * 1e9) % 1_000_000_000)
-        self.clock_pub.publish(Clock(clock=Time(sec=sec, nanosec=nsec)))
-        values = list(st.x) + list(st.output())
-        self.state_pub.publish(encode(self.layouts.state, t, values))
+        data = encode_cdr(self.layouts.state, st.t, np.concatenate((st.x, st.output())))
+        self._last_progress = now = time.monotonic()
+        if st.k > self._sent_k:  # not a lockstep resend of x_k
+            self._sent_at[st.k] = now
+            self._sent_k = st.k
+        self.state_pub.publish(data)
+        self.clock_pub.publish(clock_cdr(st.k * self._dt_ns))
         self.published += 1
-        self._last_progress = self._sent_at = time.monotonic()
 
     def counters(self) -> dict[str, float]:
         c = dict(self.stepper.counters)
@@ -91,7 +97,7 @@ class PlantNode(runtime.Node):
                           latency_ms_max=float(lat.max()))
         wall = time.monotonic() - self._t_first
         report.update(wall_s=wall, steps_per_s=self.stepper.counters["steps"] / wall if wall > 0 else 0.0,
-                      cpu_s=time.process_time())
+                      cpu_s=time.process_time(), cpu_s_run=time.process_time() - self._cpu0)
         print(json.dumps({"plant_done": report}), flush=True)
         self.timer.cancel()
         runtime.try_shutdown()
@@ -106,6 +112,7 @@ class PlantNode(runtime.Node):
             return False
         self.started = True
         self._t_first = time.monotonic()
+        self._cpu0 = time.process_time()
         self.publish_sample()  # x_0 at t_0
         return True
 
@@ -132,9 +139,11 @@ class PlantNode(runtime.Node):
         if got is None:
             return
         t, u = got
-        if t == self.stepper.t and self._lat_n < len(self._lat):  # state-to-command latency
-            self._lat[self._lat_n] = time.monotonic() - self._sent_at
+        k = int(round(t / self.stepper.cfg.dt))
+        if self._lat_k <= k <= self._sent_k:  # first command for a sent x_k, on time or late
+            self._lat[self._lat_n] = time.monotonic() - self._sent_at[k]
             self._lat_n += 1
+            self._lat_k = k + 1
         self.stepper.command(t, u)
         if self.cfg.mode == "lockstep" and self.started and not self.stepper.done and self.stepper.has_current_command():
             self.step_and_publish()

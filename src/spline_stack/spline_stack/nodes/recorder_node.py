@@ -47,6 +47,7 @@ class RecorderNode(runtime.Node):
             "scenario_yaml": yaml.safe_dump(scn.raw, sort_keys=False),
         }
         self.writer = BagWriter(bag, split_seconds=split, flush_seconds=flush, metadata=meta)
+        self._cpu0: list[float] = []  # CPU time at the first message (run CPU without start-up)
         self.counts: dict[str, int] = {}
         for spec in topics.TOPICS.values():
             q = spec.qos
@@ -63,9 +64,12 @@ class RecorderNode(runtime.Node):
     def _writer_for(self, topic: str):
         write = self.writer.write
         counts = self.counts
+        cpu0 = self._cpu0
 
         def on_raw(data: bytes) -> None:
             now = time.time_ns()
+            if not cpu0:
+                cpu0.append(time.process_time())
             write(topic, now, bytes(data), now)
             counts[topic] += 1
 
@@ -80,7 +84,9 @@ class RecorderNode(runtime.Node):
         except Exception:  # noqa: BLE001 - shutting down; finalising the bag matters more
             pass
         self.writer.finish()
-        print(json.dumps({"recorder_done": self.counts, "recorder_cpu_s": time.process_time()}), flush=True)
+        cpu = time.process_time()
+        print(json.dumps({"recorder_done": self.counts, "recorder_cpu_s": cpu,
+                          "recorder_cpu_s_run": cpu - (self._cpu0[0] if self._cpu0 else 0.0)}), flush=True)
         super().destroy_node()
 
 

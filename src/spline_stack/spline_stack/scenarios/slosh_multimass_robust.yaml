@@ -9,7 +9,6 @@ realtime: {rate_hz: 100}
 controller:
   type: slosh_gimbal_adaptive
   params:
-    adapt: true
     # Controller inputs: the lateral force F_z = F_T + F_L delta [N] and the moment about the
     # vehicle CM M_c = M + F_L p delta [N m]. g_delta = F_L g_FT + F_L p g_M for every state, so
     # (F_z, M_c) is all the plant feels; the null-space rule picks the (delta, F_T, M) of least

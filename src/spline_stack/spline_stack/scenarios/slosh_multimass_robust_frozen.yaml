@@ -1,5 +1,5 @@
 name: slosh_multimass_robust_frozen
-description: "Frozen twin (adaptation off) of slosh_multimass_robust. Unmodelled modes: the single-slosh gimbal controller of slosh_gimbal_track, unchanged, on the full-order 3-mode model (v_x a state, modes 2-3 unmeasured, damped)."
+description: "Frozen twin (adaptation off) of slosh_multimass_robust. Unmodelled modes: the single-slosh gimbal controller of slosh_gimbal_track, unchanged, on the full-order 3-mode model (v_x a state, three damped modes, only psi_1 measured)."
 figures: []
 plant:
   model: slosh_multimass        # full order (3.42)-(3.47), N = 3 default modes; outputs v_z, theta, psi_1

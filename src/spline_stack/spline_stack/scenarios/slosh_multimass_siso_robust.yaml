@@ -9,7 +9,6 @@ realtime: {rate_hz: 100}
 controller:
   type: slosh_siso_adaptive
   params:
-    adapt: true
     inputs: [F_T]
     # The SISO model's jet acts d aft of the vehicle CM: (delta, F_T, M) = (0, F_T, d F_T)
     input_map: {rule: siso_jet}

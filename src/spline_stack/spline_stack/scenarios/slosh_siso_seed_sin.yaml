@@ -8,7 +8,6 @@ realtime: {rate_hz: 100}
 controller:
   type: slosh_siso_seed
   params:
-    adapt: true
     lam: 1.0                    # lambda_i of (5.45)
     kappa: 1.0                  # (5.48)/(5.49)
     d_min: 1.0e-6               # |z2 g2 + z3 g3| guard [rad/(N s^3)-ish units of the seed's product]

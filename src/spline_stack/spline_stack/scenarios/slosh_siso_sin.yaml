@@ -9,7 +9,6 @@ realtime: {rate_hz: 100}        # 100 Hz: a usual attitude-control rate, >= 300 
 controller:
   type: slosh_siso_adaptive
   params:
-    adapt: true
     input_scale: [10.0]         # F_T [N] typical size (normalises the allocation / the g_floor test)
     u_max: [2000.0]             # safety limit only; never reached in this run (counted if it were)
     g_floor: 0.05               # |g_hat| * 10 N / 0.01 rad/s^2 < 0.05  <=>  g_hat < 5e-5: damped, counted

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import ctypes
 import threading
 import time
 from typing import Any, Callable
 
-from cyclonedds.core import DDSException, Entity, ReadCondition, WaitSet
+from cyclonedds.core import DDSException, Entity, WaitSet
+from cyclonedds.internal import load_cyclonedds
 
 from . import context as _context_mod
 from .context import _MAX_WAIT_NS, _require_context, _set_timer_slack_1ns
@@ -16,6 +18,22 @@ from .node import Node
 __all__ = ["SingleThreadedExecutor", "get_global_executor", "spin", "spin_once", "spin_until"]
 
 _global_executor: "SingleThreadedExecutor | None" = None
+
+# dds_waitset_attach/detach/wait called directly (ctypes releases the GIL during the call): the
+# attach argument is our own integer key and the wait fills an array with the keys of the
+# conditions that triggered, so a wake-up takes only from the readers that have data and reads
+# the guard condition only when it fired (cyclonedds' WaitSet.wait returns just a count).
+_dll = load_cyclonedds()
+_ws_attach = _dll.dds_waitset_attach
+_ws_attach.argtypes = [ctypes.c_int32, ctypes.c_int32, ctypes.c_ssize_t]
+_ws_attach.restype = ctypes.c_int32
+_ws_detach = _dll.dds_waitset_detach
+_ws_detach.argtypes = [ctypes.c_int32, ctypes.c_int32]
+_ws_detach.restype = ctypes.c_int32
+_ws_wait = _dll.dds_waitset_wait
+_ws_wait.argtypes = [ctypes.c_int32, ctypes.POINTER(ctypes.c_ssize_t), ctypes.c_size_t, ctypes.c_int64]
+_ws_wait.restype = ctypes.c_int32
+_GUARD_KEY = 0
 
 
 # ============================================================================ executor
@@ -45,8 +63,12 @@ class SingleThreadedExecutor:
         self._rt_ctx = _require_context("SingleThreadedExecutor()")
         self._nodes: list[Node] = []
         self._ws = WaitSet(self._rt_ctx.participant)
-        self._ws.attach(self._rt_ctx.guard)
-        self._attached: dict[Subscription, ReadCondition] = {}
+        self._ws_ref = self._ws._ref
+        _ws_attach(self._ws_ref, self._rt_ctx.guard._ref, _GUARD_KEY)
+        self._attached: dict[Subscription, int] = {}  # subscription -> waitset key
+        self._by_key: dict[int, Subscription] = {}
+        self._next_key = _GUARD_KEY + 1
+        self._xs = (ctypes.c_ssize_t * 2)()
         self._rt_subs: list[Subscription] = []
         self._rt_timers: list[Timer] = []
         self._gen: tuple[Any, ...] | None = None
@@ -75,15 +97,14 @@ class SingleThreadedExecutor:
         return list(self._nodes)
 
     def _safe_detach(self, cond: Entity) -> None:
-        try:
-            self._ws.detach(cond)
-        except DDSException:
-            self._ws.attached = [v for v in self._ws.attached if v[0] is not cond]
+        # an error return means the condition is already gone (deleting it detaches it)
+        _ws_detach(self._ws_ref, cond._ref)
 
     def _detach_stale(self) -> None:
         live = {s for n in self._nodes for s in n._rt_subs}
         for sub in [s for s in self._attached if s not in live]:
-            self._safe_detach(self._attached.pop(sub))
+            self._by_key.pop(self._attached.pop(sub), None)
+            self._safe_detach(sub._cond)
         self._gen = None
 
     def _sync(self) -> None:
@@ -94,8 +115,14 @@ class SingleThreadedExecutor:
         subs = [s for n in self._nodes for s in n._rt_subs]
         for sub in subs:
             if sub not in self._attached:
-                self._ws.attach(sub._cond)
-                self._attached[sub] = sub._cond
+                key = self._next_key
+                self._next_key += 1
+                ret = _ws_attach(self._ws_ref, sub._cond._ref, key)
+                if ret < 0:
+                    raise DDSException(ret, f"attaching the subscription on {sub.topic_name!r} to the executor")
+                self._attached[sub] = key
+                self._by_key[key] = sub
+        self._xs = (ctypes.c_ssize_t * (len(self._attached) + 1))()
         self._rt_subs = subs
         self._rt_timers = [t for n in self._nodes for t in n._rt_timers]
         for node in self._nodes:
@@ -121,6 +148,33 @@ class SingleThreadedExecutor:
         n = 0
         for sub in self._rt_subs:
             n += sub._dispatch()
+        return n
+
+    def _dispatch_triggered(self, triggered: int) -> int:
+        """Handle the first ``triggered`` keys the wait returned: the guard first (shutdown, or
+        entities changed), then the subscriptions among them, in subscription order.
+
+        Returns the number of samples delivered, or -1 if the context is shutting down.
+        """
+        xs = self._xs
+        keys = [xs[i] for i in range(min(triggered, len(xs)))]
+        if _GUARD_KEY in keys:
+            ctx = self._rt_ctx
+            ctx.guard.take()
+            if not ctx.ok():
+                return -1
+            self._sync()
+        by_key = self._by_key
+        if len(keys) == 1:
+            sub = by_key.get(keys[0])
+            return 0 if sub is None else sub._dispatch()
+        ready = {by_key[k] for k in keys if k in by_key}
+        n = 0
+        if ready:
+            attached = self._attached
+            for sub in self._rt_subs:  # a callback may destroy a later subscription: re-check
+                if sub in ready and sub in attached:
+                    n += sub._dispatch()
         return n
 
     def spin_once(self, timeout_sec: float | None = None) -> None:
@@ -158,23 +212,32 @@ class SingleThreadedExecutor:
             wait = _MAX_WAIT_NS if limit is None else min(_MAX_WAIT_NS, limit - now)
             triggered = 0
             if wait > 0:
-                triggered = self._ws.wait(wait)
+                xs = self._xs
+                triggered = _ws_wait(self._ws_ref, xs, len(xs), wait)
+                if triggered < 0:
+                    raise DDSException(triggered, "waiting in the executor's WaitSet")
                 if triggered == 0 and aim_timer and wait == limit - now:
                     self._wake.record(time.monotonic_ns() - limit)
-            if triggered and ctx.guard.read():
-                ctx.guard.take()
-                if not ctx.ok():
+            if triggered:
+                got = self._dispatch_triggered(triggered)
+                if got < 0:
                     return
-                self._sync()
-            if triggered and self._dispatch_readers():
-                return
+                if got:
+                    return
             now = time.monotonic_ns()
             timer = self._next_timer()
             if (timer is not None and now >= timer.next_deadline_ns - lead
                     and (end is None or timer.next_deadline_ns <= end)):
+                # busy-wait (sched_yield() could hand the core away for a whole slice), polling the
+                # WaitSet: a sample that arrives before the deadline is delivered before the timer
+                # fires (event order; e.g. a plant's command just in time for its tick)
                 deadline = timer.next_deadline_ns
+                ws, xs = self._ws_ref, self._xs
+                n = len(xs)
                 while time.monotonic_ns() < deadline:
-                    pass  # busy-wait: sched_yield() could hand the core away for a whole slice
+                    triggered = _ws_wait(ws, xs, n, 0)
+                    if triggered > 0 and self._dispatch_triggered(triggered):
+                        return
                 self._fire_due()
                 return
             if end is not None and now >= end:

@@ -1,0 +1,61 @@
+name: slosh_multimass_heavy_robust
+description: "Stress case of slosh_multimass_robust: 40 % of the fuel in modes 2 and 3 (30/12/8 kg, closer frequencies 1.93/2.56/3.35 rad/s); the same single-slosh gimbal controller, unchanged."
+figures: []
+plant:
+  model: slosh_multimass        # full order (3.42)-(3.47), N = 3 explicit modes; outputs v_z, theta, psi_1
+  # v_x is a state (starts at 0); psi/psi_dot below read psi_1/psi_dot_1. Modes: I_i/(m_i l_i^2) = 4.535
+  # and damping ratio 0.0785 as the default modes (docs/slosh_models.md), masses moved to modes 2-3.
+  params:
+    p: 1.25
+    modes:
+      - {m: 30.0, l: 0.21, I: 6.0, eps: 2.22}
+      - {m: 12.0, l: 0.12, I: 0.784, eps: 0.383}
+      - {m: 8.0, l: 0.07, I: 0.178, eps: 0.114}
+  # x0 omitted: theta0 = 2 deg, theta_dot0 = 0.037 deg/s, psi_1 = 5 deg, psi_dot_i = -theta_dot0
+realtime: {rate_hz: 100}
+controller:
+  type: slosh_gimbal_adaptive
+  params:
+    # Controller inputs: the lateral force F_z = F_T + F_L delta [N] and the moment about the
+    # vehicle CM M_c = M + F_L p delta [N m]. g_delta = F_L g_FT + F_L p g_M for every state, so
+    # (F_z, M_c) is all the plant feels; the null-space rule picks the (delta, F_T, M) of least
+    # (delta/2 deg)^2 + (F_T/50 N)^2 + (M/50 N m)^2 (docs: allocation).
+    inputs: [F_z, M_c]
+    input_map: {rule: gimbal_null_space, actuator_scale: [0.035, 50.0, 50.0]}
+    input_scale: [50.0, 50.0]
+    u_max: [5000.0, 5000.0]     # safety limit only; never reached here (counted if it were)
+    g_floor: 0.05
+    channels:
+      - output: v_z             # relative degree 1: s = e + c int(e)  (5.88)
+        c_int: 0.5
+        k: 1.0
+        accel_scale: 0.1        # v_z_dot typical size [m/s^2]
+        kinematic: true         # v_z_dot = theta_dot v_x + a_z: the theta_dot v_x part is known
+        f_hat: {inputs: [psi, psi_dot], axes: [{domain: [-0.25, 0.25], n: 4, k: 4}, {domain: [-0.6, 0.6], n: 3, k: 4}],
+                theta0: 0.0, gamma: 50.0, lower: -1.0, upper: 1.0, sigma: 0.001}
+        # Priors: the vehicle without fuel (m_f -> 0): g(F_z) = 1/m, g(M_c) = -b/I.
+        # True at psi = 0: 1.58e-3 and -2.85e-3. Boxes keep the signs (see the determinant bound).
+        g_hat:
+          - &g {inputs: [psi], domain: [-0.25, 0.25], n: 2, k: 4, theta0: 2.08e-3, gamma: 0.01, lower: 5.0e-4, upper: 4.0e-3, sigma: 0.001}
+          - {<<: *g, theta0: -3.75e-3, lower: -6.0e-3, upper: -1.0e-3}
+        bound: {gamma: 1.0, epsilon: 0.05, sigma: 0.1, eta0: 0.0, upper: 0.5}
+      - output: theta           # relative degree 2: s = e_dot + lam e  (departure from (5.88))
+        lam: 1.0
+        k: 2.0
+        accel_scale: 0.01
+        f_hat: {inputs: [psi, psi_dot], axes: [{domain: [-0.25, 0.25], n: 4, k: 4}, {domain: [-0.6, 0.6], n: 3, k: 4}],
+                theta0: 0.0, gamma: 10.0, lower: -0.2, upper: 0.2, sigma: 0.001}
+        # Priors (no fuel): g(F_z) = 0, g(M_c) = 1/I. True at psi = 0: 2.43e-4 and 2.06e-3.
+        g_hat:
+          - {<<: *g, theta0: 0.0, lower: 0.0, upper: 1.0e-3}
+          - {<<: *g, theta0: 2.5e-3, lower: 1.0e-3, upper: 4.0e-3}
+        bound: {gamma: 0.1, epsilon: 0.005, sigma: 0.1, eta0: 0.0, upper: 0.05}
+reference:
+  type: sinusoids
+  order: 2
+  outputs:
+    - terms: [{amplitude: 0.3, omega: 0.2}]   # v_z_d = 0.3 sin(0.2 t) m/s: a lateral velocity correction
+    - terms: []                               # theta_d = 0: attitude hold (cheap at any v_x; see docs)
+    - terms: []                               # psi_d = 0: reported, not tracked (rank 2 input, docs)
+timing: {dt: 0.01, duration: 60, substeps: 1}
+settle_time: 30
