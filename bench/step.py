@@ -107,7 +107,29 @@ def bench_scenario(quick: bool) -> None:
     print(f"| python-control input_output_response (RK45, continuous law) | {statistics.median(theirs):.2f} | {rms_theirs:.4f} |")
 
 
-EXTRA: list = []  # controller benchmarks of later scenarios register here
+CONTROLLER_SCENARIOS = {  # scenario -> goal µs per controller update (issues 4 and 5)
+    "slosh_siso_sin": 100.0,
+    "slosh_gimbal_track": 250.0,
+}
+
+
+def bench_controllers(quick: bool) -> None:
+    """µs per controller.update, replaying a closed-loop run of each scenario (bench/slosh_step.py)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from slosh_step import bench
+
+    print("\n## Controller update (median µs per call, replaying 20 s of closed loop)")
+    print("| scenario | model | median µs | p90 µs | goal µs |")
+    print("|---|---|---|---|---|")
+    for name, goal in CONTROLLER_SCENARIOS.items():
+        med, p90, model = bench(name, 5.0 if quick else 20.0, 1 if quick else 3)
+        print(f"| {name} | {model} | {med:.1f} | {p90:.1f} | {goal:.0f} |", flush=True)
+
+
+EXTRA: list = [bench_controllers]
 
 
 def main() -> None:

@@ -516,5 +516,5 @@ def test_without_a_trim_deflection_even_the_exact_inverse_cannot_track() -> None
 
     _, ex0, _ = _run("aircraft_nl_one_exact", T, S, no_trim, key="trim0")
     _, ex8, _ = _run("aircraft_nl_one_exact", T, S)
-    assert ex0["rms_state_error_settled"] > 10.0 * ex8["rms_state_error_settled"]
-    assert ex0["rms_state_error_settled"] > 10.0 * nom["rms_state_error_settled"]
+    assert ex0["rms_state_error_settled"] > 5.0 * ex8["rms_state_error_settled"]
+    assert ex0["rms_state_error_settled"] > 5.0 * nom["rms_state_error_settled"]

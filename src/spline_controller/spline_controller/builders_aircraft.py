@@ -117,6 +117,8 @@ def build_aircraft_jet_inverse(params: Mapping[str, Any], plant: Any, scenario: 
             error_scale=error_scale, alpha_trim_deg=float(pp.alpha_trim_deg), alpha_scale=alpha_scale,
             u_trim=float(getattr(pp, "jet_u_trim", 0.0)),
         )
+    except ScenarioError:
+        raise
     except ValueError as exc:
         raise ScenarioError(field, str(exc)) from None
     spec = _spline_spec(params.get("spline"), f"{field}.spline")
