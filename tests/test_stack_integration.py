@@ -351,3 +351,18 @@ def test_nodes_read_a_ros2_parameter_file(tmp_path):
     finally:
         p.send_signal(signal.SIGINT)
         assert p.wait(30) == 0
+
+
+@pytest.mark.parametrize("name,duration", [("adaptive_fg", 0.5), ("slosh_siso_sin", 2.0), ("slosh_gimbal_track", 2.0)])
+def test_every_system_runs_as_the_node_stack_and_equals_in_process(tmp_path, name, duration):
+    bag = tmp_path / name
+    res = launch(name, mode="lockstep", duration=duration, bag=bag)
+    assert res["returncodes"] == {"recorder": 0, "reference": 0, "controller": 0, "plant": 0}
+    scn = load_scenario(name)
+    ref = run_scenario(dataclasses.replace(scn, duration=duration))
+    A = states(bag)
+    assert A.shape[0] == len(ref.t)
+    np.testing.assert_array_equal(A[:, 0], ref.t)
+    n = ref.x.shape[1]
+    assert np.max(np.abs(A[:, 1:1 + n] - ref.x)) <= 1e-9 * max(1.0, np.max(np.abs(ref.x)))
+    assert replay_controller(bag)["max_abs_diff"] == 0.0

@@ -12,12 +12,13 @@ from typing import Any
 import numpy as np
 
 from spline_msgs_py import topics
+from spline_msgs_py.runtime.scheduling import parse_cpu_list, set_realtime_priority
 from spline_msgs_py.convert import MessageRejected, SignalLayout, clock_cdr, decode, encode, encode_cdr
 
 from ..engine import ControlAffinePlant
 from ..scenario import Scenario, ScenarioError, load_scenario
 
-__all__ = ["writer_qos", "ReadyReporter", "NodeConfig", "declare_run_parameters", "Layouts", "layouts_for", "Rejections",
+__all__ = ["writer_qos", "ReadyReporter", "NodeConfig", "declare_run_parameters", "apply_scheduling", "Layouts", "layouts_for", "Rejections",
            "DiagnosticsPublisher", "decode", "encode", "encode_cdr", "clock_cdr"]
 
 MODES = ("realtime", "lockstep")
@@ -41,10 +42,13 @@ class NodeConfig:
     duration: float
     rate_hz: float
     command_timeout: float
+    realtime_priority: int = 0
+    cpu_affinity: tuple[int, ...] = ()
 
 
 def declare_run_parameters(node: Any) -> NodeConfig:
-    """Declare and read ``scenario``, ``mode``, ``duration``, ``rate_hz``, ``command_timeout``."""
+    """Declare and read ``scenario``, ``mode``, ``duration``, ``rate_hz``, ``command_timeout``, and
+    ``realtime_priority`` / ``cpu_affinity``, which it applies at once (:func:`apply_scheduling`)."""
     name = node.declare_parameter(
         "scenario", "intro_spline_adaptive",
         "scenario name (see `spline-stack scenarios`) or path to a scenario YAML", read_only=True).value
@@ -67,7 +71,40 @@ def declare_run_parameters(node: Any) -> NodeConfig:
     if abs(round(duration / scn.dt) * scn.dt - duration) > 1e-9 * max(1.0, duration):
         raise ValueError(f"duration: must be a multiple of the scenario's dt={scn.dt}")
     rate = rate or scn.rate_hz
-    return NodeConfig(scn, mode, duration, rate, timeout or 20.0 / rate)
+    priority, cpus = apply_scheduling(node)
+    return NodeConfig(scn, mode, duration, rate, timeout or 20.0 / rate, priority, cpus)
+
+
+def apply_scheduling(node: Any) -> tuple[int, tuple[int, ...]]:
+    """Declare ``realtime_priority`` (0 = off, default; 1-99 = ``SCHED_FIFO`` for all the node's
+    threads) and ``cpu_affinity`` ("" = no pinning, default; e.g. "1" or "0-1") and apply them.
+
+    Off by default and never needed for correctness; for realtime runs on a loaded host
+    (``spline-stack launch --realtime-priority P``). Without the privilege (root or
+    ``CAP_SYS_NICE``) the node warns and runs at normal priority.
+
+    Raises
+    ------
+    ValueError
+        For a priority outside [0, 99] or a malformed/unavailable CPU list (names the parameter).
+    """
+    priority = int(node.declare_parameter(
+        "realtime_priority", 0, "SCHED_FIFO priority 1-99 of all this node's threads (needs root or "
+        "CAP_SYS_NICE); 0 = normal scheduling", read_only=True).value)
+    cpus = parse_cpu_list(node.declare_parameter(
+        "cpu_affinity", "", "pin all this node's threads to these CPUs, e.g. '1' or '0-1'; '' = no pinning",
+        read_only=True).value)
+    if not 0 <= priority <= 99:
+        raise ValueError(f"realtime_priority: must be 0 (off) or 1..99, got {priority}")
+    if priority or cpus:
+        try:
+            node.get_logger().info(set_realtime_priority(priority, cpus))
+        except (PermissionError, OSError) as exc:  # ValueError (bad CPU list) propagates
+            if isinstance(exc, ValueError):
+                raise
+            node.get_logger().warn(f"realtime_priority {priority}, cpu_affinity {cpus}: not applied ({exc}); "
+                                   "running at normal priority")
+    return priority, cpus
 
 
 @dataclasses.dataclass(frozen=True)
