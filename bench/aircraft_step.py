@@ -5,6 +5,7 @@ Run::
 
     .venv/bin/python bench/aircraft_step.py            # timing (goal: <= 200 µs per update)
     .venv/bin/python bench/aircraft_step.py --metrics  # ||x - x_m|| table of every aircraft scenario
+    .venv/bin/python bench/aircraft_step.py --departures  # aircraft_nl_one_comp with the seed's literal choices
 
 Timing: each scenario is simulated once (which also compiles the numba kernels); the recorded
 states and references are then replayed through a fresh controller (``reset()`` then
@@ -14,17 +15,19 @@ timed with ``perf_counter_ns``. The plant is not part of the measurement.
 from __future__ import annotations
 
 import argparse
+import copy
 import dataclasses
 import os
 import platform
 import time
 
 import numpy as np
+import yaml
 
 from spline_controller.builders import build_controller, build_reference
 from spline_controller.controllers.aircraft import HAVE_NUMBA_KERNEL, aircraft_metrics
 from spline_plant.engine import evaluate_reference
-from spline_plant.scenario import list_scenarios, load_scenario
+from spline_plant.scenario import list_scenarios, load_scenario, parse_scenario, scenario_path
 from spline_stack.simulate import run_scenario
 
 COMPENSATED = ("aircraft_nl_one_comp", "aircraft_nl_one_comp_no_veta", "aircraft_regulation",
@@ -54,12 +57,51 @@ def time_updates(name: str, duration: float | None) -> tuple[float, float, int]:
     return float(np.median(ns)) / 1e3, float(np.percentile(ns, 99)) / 1e3, len(ns)
 
 
+#: (label, controller.params overrides, controller.params.spline overrides, plant.params overrides)
+DEPARTURES = [
+    ("as shipped (derived signs, kappa_min 1, freeze at_limit, rho 0.001, e in deg, u_trim 8)", {}, {}, {}),
+    ("literal (6.30): kappa_min = 0", {}, {"kappa_min": 0.0}, {}),
+    ("printed signs of (6.29)/(6.30), kappa_min 1", {"law_signs": "seed_printed"}, {}, {}),
+    ("printed signs and kappa_min = 0", {"law_signs": "seed_printed"}, {"kappa_min": 0.0}, {}),
+    ("freeze on every saturated sample", {"freeze": "always"}, {}, {}),
+    ("never freeze", {"freeze": "never"}, {}, {}),
+    ("printed rho = 0.00017", {"rho": 0.00017}, {}, {}),
+    ("Gamma = 300 for e in rad (and rho in rad)", {"error_unit": "rad"}, {}, {}),
+    ("no trim deflection (plant jet_u_trim = 0)", {}, {}, {"jet_u_trim": 0.0}),
+    ("exact inverse, no trim deflection", {"compensation": "exact"}, {}, {"jet_u_trim": 0.0}),
+    ("frozen (adapt: false)", {"adapt": False}, {}, {}),
+]
+
+
+def departures() -> None:
+    base = yaml.safe_load(scenario_path("aircraft_nl_one_comp").read_text())
+    print("\n## aircraft_nl_one_comp with one choice changed (60 s, settled from 30 s)")
+    print("| variant | RMS ||x-x_m|| | RMS after settle | max after settle | TV of v after settle [V^2/s] |")
+    print("|---|---|---|---|---|")
+    for label, cp, sp, pp in DEPARTURES:
+        raw = copy.deepcopy(base)
+        raw["controller"]["params"].update(cp)
+        raw["controller"]["params"]["spline"].update(sp)
+        raw["plant"]["params"].update(pp)
+        scn = parse_scenario(raw, "<departure>")
+        res = run_scenario(scn)
+        m = aircraft_metrics(res, scn.settle_time)
+        late = res.t >= scn.settle_time
+        tv = float(np.abs(np.diff(res.u[late, 0])).sum() / (scn.duration - scn.settle_time))
+        print(f"| {label} | {m['rms_state_error']:.5f} | {m['rms_state_error_settled']:.5f} | "
+              f"{m['max_state_error_settled']:.5f} | {tv:.1f} |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--metrics", action="store_true", help="print the ||x - x_m|| table of every aircraft scenario")
     ap.add_argument("--duration", type=float, default=20.0, help="horizon [s] of the timing runs (default 20)")
+    ap.add_argument("--departures", action="store_true", help="aircraft_nl_one_comp with the seed's literal choices")
     args = ap.parse_args()
     print(machine())
+    if args.departures:
+        departures()
+        return
     if args.metrics:
         print("\n| scenario | RMS ||x-x_m|| | max | RMS after settle | max after settle | saturated fraction |")
         print("|---|---|---|---|---|---|")

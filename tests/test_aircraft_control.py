@@ -27,6 +27,7 @@ from spline_controller.controllers.aircraft import (
     JetInverseCompensator,
     JetSplineSpec,
     aircraft_metrics,
+    aircraft_plot_signals,
     applied_deflections,
     state_tracking_error,
     zoh_reference_model,
@@ -60,12 +61,24 @@ def _scenario(name: str, duration: float = T_SHORT, settle: float = SETTLE_SHORT
 
 
 def _run(name: str, duration: float = T_SHORT, settle: float = SETTLE_SHORT, mutate=None, key: str = ""):
-    """(result, metrics, plant) of a shipped scenario on a short horizon, cached per test session."""
+    """(result, metrics, plant) of a shipped scenario on a short horizon, cached per test session.
+
+    An unmodified scenario on a horizon shorter than ``T_SHORT`` is the prefix of the ``T_SHORT``
+    run (same dt, deterministic), so it is sliced from it instead of being simulated again.
+    """
     k = (name, duration, settle, key)
     if k not in _RUNS:
-        scn = _scenario(name, duration, settle, mutate)
-        res = run_scenario(scn)
-        _RUNS[k] = (res, aircraft_metrics(res, scn.settle_time), scn.build_plant())
+        if mutate is None and duration < T_SHORT:
+            full, _, plant = _run(name)
+            n = int(round(duration / full.t[1])) + 1
+            res = dataclasses.replace(full, t=full.t[:n], x=full.x[:n], u=full.u[:n], y=full.y[:n], yd=full.yd[:n],
+                                      e=full.e[:n], extras={kk: v[:n] for kk, v in full.extras.items()
+                                                            if isinstance(v, np.ndarray)})
+            _RUNS[k] = (res, aircraft_metrics(res, settle), plant)
+        else:
+            scn = _scenario(name, duration, settle, mutate)
+            res = run_scenario(scn)
+            _RUNS[k] = (res, aircraft_metrics(res, scn.settle_time), scn.build_plant())
     return _RUNS[k]
 
 
@@ -170,7 +183,6 @@ def _ideal_error_system(law_signs: str, steps: int = 3000, dt: float = 1e-3):
     comp.ni_hat.theta = th_s_star + rng.normal(0.0, 0.05, th_s_star.size)
     b_n, b_s = comp.n_hat.basis, comp.ni_hat.basis
     Am, P, B1 = DESIGN.A_m, DESIGN.P_633, DESIGN.B[:, 0]
-    Q = -(P @ Am + Am.T @ P)
     e = np.array([0.01, 0.01, 0.0, 0.0, 0.0])  # small: the parameter errors dominate V
     a = 6.0
     lo, hi = JET.u_range(a)
@@ -464,6 +476,12 @@ def test_estimates_stay_in_their_boxes_along_the_adaptive_runs() -> None:
             assert np.all((c.ni_hat.theta >= sp.lower_s) & (c.ni_hat.theta <= sp.upper_s))
             assert np.all((np.array(c.beta) >= sp.beta_lower) & (np.array(c.beta) <= sp.beta_upper))
         assert ctl.diagnostics()["nonfinite_commands"] == 0 and np.all(np.isfinite(res.u))
+        plant = scn.build_plant()
+        d = aircraft_plot_signals(res, plant)
+        k = len(res.t) // 2
+        np.testing.assert_allclose(d["u"][k], plant.effective_input(res.x[k], res.u[k]), rtol=0, atol=0)
+        np.testing.assert_allclose(d["x_m"] + d["e"], res.x, rtol=0, atol=1e-15)
+        assert d["u_d"].shape == d["v_eta"].shape == (len(res.t), 3) and np.all(np.isfinite(d["u_d"]))
 
 
 # ----------------------------------------------------------------------------- seed departures

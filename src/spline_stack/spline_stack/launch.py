@@ -6,11 +6,15 @@ Start order, each step gated on an event rather than a delay:
 2. reference and controller (``READY`` once their publishers see the recorder and, for the
    controller, the reference publisher);
 3. plant, which publishes ``x_0`` only when ``/plant/state`` has three subscribers (controller,
-   reference, recorder).
+   reference, recorder) and its ``/controller/command`` subscription sees the controller.
 
 The plant exits at the end of the run; the launcher then stops the controller and reference
 (SIGINT), and the recorder last, which finalises the bag. SIGINT to the launcher does the same
 at once. A ROS 2 machine can use ``launch/stack.launch.py`` instead (``ros2 bag record -s mcap``).
+
+``realtime_priority=P`` (off by default; needs root or ``CAP_SYS_NICE``) runs the loop's
+threads with ``SCHED_FIFO``: controller ``P+2`` (it must answer first), plant ``P+1``, reference
+``P`` (it has a whole period of slack); the recorder keeps normal priority (deep queues).
 """
 from __future__ import annotations
 
@@ -124,12 +128,23 @@ def _cpu(p: NodeProcess, key: str = "cpu_s") -> float | None:
 def launch(
     scenario: str, *, mode: str = "realtime", duration: float = 0.0, bag: Path | None = None,
     rate_hz: float = 0.0, log_dir: Path | None = None, startup_timeout: float = 60.0,
-    extra_params: dict[str, dict[str, object]] | None = None, on_started=None,
+    extra_params: dict[str, dict[str, object]] | None = None, on_started=None, realtime_priority: int = 0,
 ) -> dict:
     """Run one scenario as four processes; return the plant's and recorder's final counters.
 
-    ``on_started(procs)`` (tests) is called once the plant is running.
+    ``on_started(procs)`` (tests) is called once the plant is running. ``realtime_priority``
+    (0 = off): ``SCHED_FIFO`` base priority, see the module docstring. The result holds each
+    node's CPU seconds (``cpu_s``) and those since its first sample (``cpu_run_s``: the run
+    without start-up).
     """
+    if not 0 <= int(realtime_priority) <= 97:
+        raise LaunchError(f"realtime_priority: must be 0 (off) or 1..97 (the controller gets +2), "
+                          f"got {realtime_priority}")
+    prio = {}
+    if realtime_priority:
+        p0 = int(realtime_priority)
+        prio = {"reference": {"realtime_priority": p0}, "plant": {"realtime_priority": p0 + 1},
+                "controller": {"realtime_priority": p0 + 2}}
     from spline_plant.scenario import load_scenario, scenario_path
 
     scn = load_scenario(scenario)
@@ -149,7 +164,7 @@ def launch(
     interrupted = False
 
     def start(name: str, params: dict[str, object]) -> NodeProcess:
-        p = NodeProcess.start(name, {**common, **params, **extra.get(name, {})}, env, log_dir)
+        p = NodeProcess.start(name, {**common, **params, **prio.get(name, {}), **extra.get(name, {})}, env, log_dir)
         procs.append(p)
         return p
 
@@ -167,7 +182,8 @@ def launch(
         ctl = start("controller", {"ready_command_subscribers": 1, "ready_reference_publishers": 1})
         ref.wait_line("READY", startup_timeout)
         ctl.wait_line("READY", startup_timeout)
-        plant = start("plant", {"wait_for_subscribers": 3, "startup_timeout": startup_timeout})
+        plant = start("plant", {"wait_for_subscribers": 3, "wait_for_command_publishers": 1,
+                                "startup_timeout": startup_timeout})
         print(f"RUNNING {scn.name} mode={mode} bag={bag}", file=sys.stderr, flush=True)
         if on_started is not None:
             on_started(procs)

@@ -63,6 +63,7 @@ __all__ = [
     "aircraft_metrics",
     "state_tracking_error",
     "applied_deflections",
+    "aircraft_plot_signals",
     "HAVE_NUMBA_KERNEL",
 ]
 
@@ -466,7 +467,8 @@ class JetInverseCompensator:
 
         Also refreshes :attr:`slope` (``dN_hat/dv``) and :attr:`u_hat` (``N_hat(v, alpha)``)
         at the applied drive. Returns whether the laws ran (not when ``enabled`` is false,
-        ``s`` is not finite, or the saturation rule froze them).
+        ``s`` or ``dt`` is not finite, or the saturation rule froze them). ``|s|`` above 1e9
+        (non-physical) is saturated so that no increment overflows before the projection.
         """
         if not self._cached:
             raise RuntimeError("call command() before adapt()")
@@ -898,3 +900,31 @@ def applied_deflections(plant: Any, result: Any) -> FloatArray:
     if eff is None:
         return U.copy()
     return np.array([eff(X[k], U[k]) for k in range(len(X))])
+
+
+def aircraft_plot_signals(result: Any, plant: Any | None = None) -> dict[str, FloatArray]:
+    """Arrays for the Figs 6.2-6.10 plots of one run (numerics only; plotting is elsewhere).
+
+    Returns
+    -------
+    dict
+        ``t`` (N,); ``e`` (N, 5) = ``x - x_m`` [rad, rad/s] (Figs 6.2-6.5, 6.10); ``x``,
+        ``x_m`` (N, 5); ``alpha``, ``alpha_m`` (N,) [rad] (Fig 6.7; ``alpha - alpha_m`` for
+        Fig 6.8); ``u_d`` (N, 3) desired deflections incl. ``v_eta`` [deg]; ``command`` (N, 3)
+        (jet drives [V^2] on jet channels); ``v_eta`` (N, 3) (0 off the compensated channels);
+        ``u`` (N, 3) the deflections applied by the plant [deg] (Fig 6.6; only with ``plant``).
+    """
+    ex = result.extras
+    n = len(result.t)
+    e = state_tracking_error(result)
+    x = np.asarray(result.x, dtype=float)
+    out: dict[str, FloatArray] = {
+        "t": np.asarray(result.t, dtype=float), "e": e, "x": x, "x_m": x - e,
+        "alpha": x[:, 0], "alpha_m": (x - e)[:, 0],
+        "u_d": np.column_stack([np.asarray(ex.get(f"u_d_{nm}", np.full(n, np.nan)), dtype=float) for nm in INPUT_NAMES]),
+        "command": np.asarray(result.u, dtype=float),
+        "v_eta": np.column_stack([np.asarray(ex.get(f"v_eta_{nm}", np.zeros(n)), dtype=float) for nm in INPUT_NAMES]),
+    }
+    if plant is not None:
+        out["u"] = applied_deflections(plant, result)
+    return out

@@ -12,14 +12,13 @@ from typing import Any
 import numpy as np
 
 from spline_msgs_py import topics
-from spline_msgs_py.runtime.scheduling import parse_cpu_list, set_realtime_priority
 from spline_msgs_py.convert import MessageRejected, SignalLayout, clock_cdr, decode, encode, encode_cdr
 
 from ..engine import ControlAffinePlant
 from ..scenario import Scenario, ScenarioError, load_scenario
 
-__all__ = ["writer_qos", "ReadyReporter", "NodeConfig", "declare_run_parameters", "apply_scheduling", "Layouts", "layouts_for", "Rejections",
-           "DiagnosticsPublisher", "decode", "encode", "encode_cdr", "clock_cdr"]
+__all__ = ["writer_qos", "ReadyReporter", "NodeConfig", "declare_run_parameters", "apply_scheduling", "Layouts",
+           "layouts_for", "Rejections", "DiagnosticsPublisher", "decode", "encode", "encode_cdr", "clock_cdr"]
 
 MODES = ("realtime", "lockstep")
 WRITER_DEPTH = 1000  # samples a writer keeps for retransmission (1 s at 1 kHz)
@@ -88,6 +87,8 @@ def apply_scheduling(node: Any) -> tuple[int, tuple[int, ...]]:
     ValueError
         For a priority outside [0, 99] or a malformed/unavailable CPU list (names the parameter).
     """
+    from spline_msgs_py.runtime.scheduling import parse_cpu_list, set_realtime_priority
+
     priority = int(node.declare_parameter(
         "realtime_priority", 0, "SCHED_FIFO priority 1-99 of all this node's threads (needs root or "
         "CAP_SYS_NICE); 0 = normal scheduling", read_only=True).value)
@@ -99,9 +100,7 @@ def apply_scheduling(node: Any) -> tuple[int, tuple[int, ...]]:
     if priority or cpus:
         try:
             node.get_logger().info(set_realtime_priority(priority, cpus))
-        except (PermissionError, OSError) as exc:  # ValueError (bad CPU list) propagates
-            if isinstance(exc, ValueError):
-                raise
+        except OSError as exc:  # no privilege, not Linux (a bad CPU list is a ValueError: start-up error)
             node.get_logger().warn(f"realtime_priority {priority}, cpu_affinity {cpus}: not applied ({exc}); "
                                    "running at normal priority")
     return priority, cpus

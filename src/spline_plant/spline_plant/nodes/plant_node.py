@@ -27,6 +27,9 @@ class PlantNode(runtime.Node):
         scn = self.cfg.scenario
         self.wait_subs = int(self.declare_parameter(
             "wait_for_subscribers", 1, "start once /plant/state has this many subscribers", read_only=True).value)
+        self.wait_cmd_pubs = int(self.declare_parameter(
+            "wait_for_command_publishers", 0, "... and /controller/command this many publishers (so that the "
+            "first commands are not sent before the controller's writer knows this reader)", read_only=True).value)
         self.startup_timeout = float(self.declare_parameter(
             "startup_timeout", 30.0, "give up waiting for subscribers after this [s]", read_only=True).value)
         safe = self.declare_parameter("safe_command", [0.0], "command applied after command_timeout "
@@ -105,9 +108,13 @@ class PlantNode(runtime.Node):
     def try_start(self) -> bool:
         if self.started:
             return True
-        if self.state_pub.get_subscription_count() < self.wait_subs:
+        if (self.state_pub.get_subscription_count() < self.wait_subs
+                or self.cmd_sub.get_publisher_count() < self.wait_cmd_pubs):
             if time.monotonic() - self._wait_started > self.startup_timeout:
-                self.get_logger().error(f"no subscribers on {topics.PLANT_STATE.name} after {self.startup_timeout} s")
+                self.get_logger().error(
+                    f"after {self.startup_timeout} s: {self.state_pub.get_subscription_count()} of {self.wait_subs} "
+                    f"subscribers on {topics.PLANT_STATE.name}, {self.cmd_sub.get_publisher_count()} of "
+                    f"{self.wait_cmd_pubs} publishers on {topics.CONTROLLER_COMMAND.name}")
                 self.finish()
             return False
         self.started = True
@@ -149,7 +156,11 @@ class PlantNode(runtime.Node):
             self.step_and_publish()
 
     def on_timer(self) -> None:
-        if not self.try_start() or self.stepper.done:
+        if not self.started:
+            if self.try_start() and self.cfg.mode == "realtime":
+                self.timer.reset()  # x_0 just sent: the first tick is one period later (a full period for u_0)
+            return
+        if self.stepper.done:
             return
         if self.cfg.mode == "realtime":
             self.step_and_publish()

@@ -114,6 +114,7 @@ class Context:
         self._signals = 0
         self.executors: set[SingleThreadedExecutor] = set()  # registered by the executors
         self.destroyed = False  # participant deleted (shutdown() done), not just requested
+        self.entity_generation = 0  # bumped whenever a node's subscriptions/timers change (executors re-sync)
 
     # -- lifecycle
     def ok(self) -> bool:

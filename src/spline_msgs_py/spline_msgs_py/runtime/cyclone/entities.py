@@ -20,7 +20,7 @@ if TYPE_CHECKING:
 
 __all__ = ["Publisher", "Subscription", "Timer"]
 
-_TAKE_BATCH = 256
+_TAKE_BATCH = 32  # samples per take; _dispatch takes again while batches come back full
 
 
 # ============================================================================ entities
@@ -112,6 +112,7 @@ class Subscription:
         self._reader_ref = self._reader._ref
         self._cond = ReadCondition(self._reader, _ANY_SAMPLE)
         self._deserialize = msg_type.deserialize
+        self._deleted = False
 
     @property
     def topic(self) -> str:
@@ -131,24 +132,27 @@ class Subscription:
         return _wait_matched(self, count, timeout_sec)
 
     def _dispatch(self) -> int:
-        """Take what is available and call the callback once per sample, in order."""
-        batch = ddspy_take(self._reader_ref, _ANY_SAMPLE, _TAKE_BATCH)
-        if isinstance(batch, int):
-            if batch < 0:
-                raise DDSException(batch, f"take on {self.topic_name!r}")
-            return 0
+        """Take everything available and call the callback once per sample, in arrival order."""
         n = 0
-        for data, info in batch:
-            if not info.valid_data:
-                continue
-            self.callback(data if self.raw else self._deserialize(data))
-            n += 1
-        return n
+        callback, deserialize = self.callback, (None if self.raw else self._deserialize)
+        while True:
+            batch = ddspy_take(self._reader_ref, _ANY_SAMPLE, _TAKE_BATCH)
+            if batch.__class__ is int:
+                if batch < 0:
+                    raise DDSException(batch, f"take on {self.topic_name!r}")
+                return n
+            for data, info in batch:
+                if info.valid_data:
+                    callback(data if deserialize is None else deserialize(data))
+                    n += 1
+            if len(batch) < _TAKE_BATCH or self._deleted:  # a callback may destroy the subscription
+                return n
 
     def destroy(self) -> bool:
         return self._node.destroy_subscription(self)
 
     def _delete(self) -> None:
+        self._deleted = True
         _delete_entity(self._cond)
         _delete_entity(self._reader)
 

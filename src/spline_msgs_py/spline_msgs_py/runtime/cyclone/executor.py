@@ -43,14 +43,15 @@ class _WakeupEstimator:
     def __init__(self) -> None:
         self.mean_ns = 50_000.0
         self.dev_ns = 25_000.0
+        self.margin_ns = self._margin()
 
     def record(self, overshoot_ns: int) -> None:
         o = min(max(float(overshoot_ns), 0.0), 2_000_000.0)
         self.mean_ns += (o - self.mean_ns) / 32.0
         self.dev_ns += (abs(o - self.mean_ns) - self.dev_ns) / 32.0
+        self.margin_ns = self._margin()
 
-    @property
-    def margin_ns(self) -> int:
+    def _margin(self) -> int:
         # capped: longer overshoots are preemptions, which a longer busy-wait would not fix but
         # would turn into a CPU hog on a loaded host
         return int(min(max(self.mean_ns + 4.0 * self.dev_ns + 20_000.0, 50_000.0), 300_000.0))
@@ -71,7 +72,7 @@ class SingleThreadedExecutor:
         self._xs = (ctypes.c_ssize_t * 2)()
         self._rt_subs: list[Subscription] = []
         self._rt_timers: list[Timer] = []
-        self._gen: tuple[Any, ...] | None = None
+        self._gen: int | None = None  # context.entity_generation at the last _sync (None: re-sync)
         self._wake = _WakeupEstimator()
         self._thread: int | None = None
         self._rt_ctx.executors.add(self)
@@ -108,7 +109,7 @@ class SingleThreadedExecutor:
         self._gen = None
 
     def _sync(self) -> None:
-        gen = tuple((id(n), n._rt_generation) for n in self._nodes)
+        gen = self._rt_ctx.entity_generation
         if gen == self._gen:
             return
         self._detach_stale()
@@ -157,17 +158,17 @@ class SingleThreadedExecutor:
         Returns the number of samples delivered, or -1 if the context is shutting down.
         """
         xs = self._xs
+        if triggered == 1 and xs[0] != _GUARD_KEY:  # the common case: one reader has data
+            sub = self._by_key.get(xs[0])
+            return 0 if sub is None else sub._dispatch()
         keys = [xs[i] for i in range(min(triggered, len(xs)))]
         if _GUARD_KEY in keys:
             ctx = self._rt_ctx
             ctx.guard.take()
-            if not ctx.ok():
+            if ctx._shutdown_requested:
                 return -1
             self._sync()
         by_key = self._by_key
-        if len(keys) == 1:
-            sub = by_key.get(keys[0])
-            return 0 if sub is None else sub._dispatch()
         ready = {by_key[k] for k in keys if k in by_key}
         n = 0
         if ready:
@@ -196,51 +197,50 @@ class SingleThreadedExecutor:
             self._dispatch_readers()
             return
         end = None if timeout_sec is None else time.monotonic_ns() + max(0, int(timeout_sec * 1e9))
-        while ctx.ok():
-            now = time.monotonic_ns()
-            timer = self._next_timer()
-            if timer is not None and timer.next_deadline_ns <= now:
-                self._fire_due()
-                return
-            limit, aim_timer = end, False
-            lead = 0
+        monotonic_ns = time.monotonic_ns
+        while not ctx._shutdown_requested:
+            now = monotonic_ns()
+            timer = self._next_timer() if self._rt_timers else None
+            limit, aim_timer, lead = end, False, 0
             if timer is not None:
-                lead = min(self._wake.margin_ns, timer.timer_period_ns // 4)
-                coarse = timer.next_deadline_ns - lead
+                deadline = timer.next_deadline_ns
+                if deadline <= now:
+                    self._fire_due()
+                    return
+                lead = min(self._wake.margin_ns, timer.timer_period_ns >> 2)
+                coarse = deadline - lead
                 if limit is None or coarse < limit:
                     limit, aim_timer = coarse, True
             wait = _MAX_WAIT_NS if limit is None else min(_MAX_WAIT_NS, limit - now)
-            triggered = 0
             if wait > 0:
                 xs = self._xs
                 triggered = _ws_wait(self._ws_ref, xs, len(xs), wait)
-                if triggered < 0:
-                    raise DDSException(triggered, "waiting in the executor's WaitSet")
-                if triggered == 0 and aim_timer and wait == limit - now:
-                    self._wake.record(time.monotonic_ns() - limit)
-            if triggered:
-                got = self._dispatch_triggered(triggered)
-                if got < 0:
-                    return
-                if got:
-                    return
-            now = time.monotonic_ns()
-            timer = self._next_timer()
-            if (timer is not None and now >= timer.next_deadline_ns - lead
-                    and (end is None or timer.next_deadline_ns <= end)):
-                # busy-wait (sched_yield() could hand the core away for a whole slice), polling the
-                # WaitSet: a sample that arrives before the deadline is delivered before the timer
-                # fires (event order; e.g. a plant's command just in time for its tick)
+                if triggered:
+                    if triggered < 0:
+                        raise DDSException(triggered, "waiting in the executor's WaitSet")
+                    if self._dispatch_triggered(triggered):
+                        return  # samples delivered (or shutting down)
+                elif aim_timer and wait == limit - now:
+                    self._wake.record(monotonic_ns() - limit)
+            if timer is not None:
+                timer = self._next_timer()  # a callback may have changed the timers
+            if timer is not None:
                 deadline = timer.next_deadline_ns
-                ws, xs = self._ws_ref, self._xs
-                n = len(xs)
-                while time.monotonic_ns() < deadline:
-                    triggered = _ws_wait(ws, xs, n, 0)
-                    if triggered > 0 and self._dispatch_triggered(triggered):
-                        return
-                self._fire_due()
-                return
-            if end is not None and now >= end:
+                now = monotonic_ns()
+                if now >= deadline - lead and (end is None or deadline <= end):
+                    # busy-wait (sched_yield() could hand the core away for a whole slice),
+                    # polling the WaitSet: a sample that arrives before the deadline is
+                    # delivered before the timer fires (event order; e.g. a plant's command
+                    # just in time for its tick)
+                    ws, xs = self._ws_ref, self._xs
+                    n = len(xs)
+                    while monotonic_ns() < deadline:
+                        triggered = _ws_wait(ws, xs, n, 0)
+                        if triggered > 0 and self._dispatch_triggered(triggered):
+                            return
+                    self._fire_due()
+                    return
+            if end is not None and monotonic_ns() >= end:
                 return
 
     def spin(self) -> None:

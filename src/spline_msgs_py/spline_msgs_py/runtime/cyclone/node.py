@@ -216,6 +216,7 @@ class Node(ParametersMixin):
 
     def _changed(self) -> None:
         self._rt_generation += 1
+        self._rt_ctx.entity_generation += 1
         for executor in list(self._rt_ctx.executors):
             executor._detach_stale()
         self._rt_ctx.publish_graph()
@@ -233,6 +234,7 @@ class Node(ParametersMixin):
         self._rt_subs.clear()
         self._rt_pubs.clear()
         self._rt_generation += 1
+        self._rt_ctx.entity_generation += 1
         for executor in list(self._rt_ctx.executors):
             executor._detach_stale()
             executor.remove_node(self)
