@@ -353,7 +353,8 @@ def test_nodes_read_a_ros2_parameter_file(tmp_path):
         assert p.wait(30) == 0
 
 
-@pytest.mark.parametrize("name,duration", [("adaptive_fg", 0.5), ("slosh_siso_sin", 2.0), ("slosh_gimbal_track", 2.0)])
+@pytest.mark.parametrize("name,duration", [("adaptive_fg", 0.5), ("slosh_siso_sin", 2.0), ("slosh_gimbal_track", 2.0),
+                                           ("aircraft_nl_one_comp", 1.0)])
 def test_every_system_runs_as_the_node_stack_and_equals_in_process(tmp_path, name, duration):
     bag = tmp_path / name
     res = launch(name, mode="lockstep", duration=duration, bag=bag)
@@ -366,3 +367,22 @@ def test_every_system_runs_as_the_node_stack_and_equals_in_process(tmp_path, nam
     n = ref.x.shape[1]
     assert np.max(np.abs(A[:, 1:1 + n] - ref.x)) <= 1e-9 * max(1.0, np.max(np.abs(ref.x)))
     assert replay_controller(bag)["max_abs_diff"] == 0.0
+
+
+def test_analyze_of_a_recording_gives_the_simulate_metrics(tmp_path):
+    from spline_stack.analyze import analyze
+    from spline_stack.simulate import write_outputs
+
+    name, duration = "aircraft_nl_all_comp", 1.0
+    bag = tmp_path / "bag"
+    launch(name, mode="lockstep", duration=duration, bag=bag)
+    rec = analyze(bag, tmp_path / "an")
+    scn = dataclasses.replace(load_scenario(name), duration=duration)
+    sim = write_outputs(scn, run_scenario(scn), tmp_path / "sim")
+    for key in ("rms_e", "max_abs_e", "max_abs_u", "max_abs_x"):
+        np.testing.assert_allclose(rec[key], sim[key], rtol=1e-9, atol=1e-12)
+    # controller-internal figures (x_m) recovered by replaying the controller on the recording
+    for key in ("rms_state_error", "max_state_error"):
+        assert rec["aircraft"][key] == pytest.approx(sim["aircraft"][key], rel=1e-9)
+    assert rec["message_counts"]["/plant/state"] == 1001
+    assert (tmp_path / "an" / "state_errors.png").exists() and (tmp_path / "an" / "alpha.png").exists()

@@ -144,10 +144,34 @@ def analyze(directory: str | Path, out: str | Path) -> dict[str, Any]:
         if lat:
             m["state_to_command_latency_s"] = {"p50": float(np.percentile(lat, 50)),
                                                "p99": float(np.percentile(lat, 99)), "max": float(np.max(lat))}
-    (out / "metrics.json").write_text(json.dumps(m, indent=2) + "\n")
     name = f"{m['scenario']} (recorded, {m['mode']})"
+    m.update(_controller_report(directory, t[ok], x[ok], u[ok], y[ok], yd[ok], ref, out, name))
+    (out / "metrics.json").write_text(json.dumps(m, indent=2) + "\n")
     plots.plot_tracking(out / "tracking.png", t, y, yd, ynames, yunits, name)
     if u.shape[1]:
         plots.plot_inputs(out / "inputs.png", t, u, unames, uunits, f"{name}: inputs")
     plots.plot_states(out / "states.png", t, x, xnames, xunits, f"{name}: states")
     return m
+
+
+def _controller_report(directory, t, x, u, y, yd, ref, out: Path, title: str) -> dict[str, Any]:
+    """Controller-specific metrics and figures (``spline_stack.reports``), with the controller's
+    internal signals recovered by replaying it offline on the recorded states and references."""
+    from spline_plant.engine import SimResult
+
+    from .replay import scenario_from_bag
+    from .reports import needs_extras, replay_extras, report
+
+    try:
+        scn = scenario_from_bag(directory)
+    except ValueError:
+        return {}
+    if not needs_extras(scn) or ref is None:
+        return {}
+    plant = scn.build_plant()
+    n_out = plant.n_outputs
+    R = _align(t, ref.t, ref.values).reshape(len(t), n_out, -1)
+    extras = replay_extras(scn, plant, t, x, R)
+    res = SimResult(t=t, x=x, u=u, y=y, yd=yd, e=y - yd, states=plant.states, inputs=plant.inputs,
+                    outputs=plant.outputs, extras=extras)
+    return report(scn, res, plant, out, title)

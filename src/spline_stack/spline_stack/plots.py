@@ -86,3 +86,58 @@ def plot_fit(path: Path, x, f, fhat, basis_values, title: str) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_aircraft(out: Path, sig: dict, state_names, input_names, title: str) -> None:
+    """Figs 6.2-6.8 of one run: state errors x - x_m; deflections u with u_d dashed and the jet
+    drive; alpha against alpha_m; alpha - alpha_m over the first 8 s."""
+    plt = _plt()
+    t = sig["t"]
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for i, n in enumerate(state_names):
+        ax.plot(t, sig["e"][:, i], label=f"{n} - {n}_m")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("x - x_m [rad, rad/s]")
+    ax.legend(ncol=5, fontsize=8)
+    ax.grid(True, alpha=0.3)
+    ax.set_title(f"{title}: state tracking errors (Figs 6.2-6.5, 6.10)")
+    fig.tight_layout()
+    fig.savefig(out / "state_errors.png", dpi=110)
+    plt.close(fig)
+
+    m = len(input_names)
+    fig, axes = plt.subplots(m, 2, figsize=(11, 2.4 * m + 0.8), squeeze=False, sharex=True)
+    for i, n in enumerate(input_names):
+        a = axes[i, 0]
+        if "u" in sig:
+            a.plot(t, sig["u"][:, i], label=f"{n} applied")
+        a.plot(t, sig["u_d"][:, i], "--", label=f"{n} desired u_d")
+        a.set_ylabel(f"{n} [deg]")
+        a.legend(fontsize=7)
+        a.grid(True, alpha=0.3)
+        axes[i, 1].plot(t, sig["command"][:, i])
+        axes[i, 1].set_ylabel(f"command {n}")
+        axes[i, 1].grid(True, alpha=0.3)
+    axes[-1, 0].set_xlabel("t [s]")
+    axes[-1, 1].set_xlabel("t [s]")
+    fig.suptitle(f"{title}: deflections and jet drives (Fig 6.6)")
+    fig.tight_layout()
+    fig.savefig(out / "controls.png", dpi=110)
+    plt.close(fig)
+
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6))
+    a1.plot(t, sig["alpha_m"], "-", label="alpha_m (reference model)")
+    a1.plot(t, sig["alpha"], "--", label="alpha")
+    a1.set_ylabel("alpha [rad]")
+    a1.legend()
+    a1.grid(True, alpha=0.3)
+    a1.set_title(f"{title}: alpha tracking (Fig 6.7)")
+    early = t <= 8.0
+    a2.plot(t[early], (sig["alpha"] - sig["alpha_m"])[early])
+    a2.set_xlabel("t [s]")
+    a2.set_ylabel("alpha - alpha_m [rad]")
+    a2.grid(True, alpha=0.3)
+    a2.set_title("first 8 s (Fig 6.8)")
+    fig.tight_layout()
+    fig.savefig(out / "alpha.png", dpi=110)
+    plt.close(fig)

@@ -15,6 +15,7 @@ from spline_plant.engine import SimResult, simulate
 
 from . import plots
 from .metrics import tracking_metrics
+from .reports import report
 from spline_controller.builders import build_basis, build_controller, build_reference
 from spline_plant.scenario import Scenario, ScenarioError, check_keys, number, section
 
@@ -74,8 +75,10 @@ def write_outputs(scn: Scenario, res: SimResult, out: Path) -> dict[str, Any]:
     """metrics.json, trajectories.npz and PNG plots into ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     metrics = scenario_metrics(scn, res)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     res.extras = {k: v for k, v in res.extras.items() if not k.startswith("_")}
+    title0 = f"{scn.name} ({', '.join(scn.figures)})" if scn.figures else scn.name
+    metrics.update(report(scn, res, scn.build_plant(), out, title0))
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     res.to_npz(str(out / "trajectories.npz"))
     title = f"{scn.name} ({', '.join(scn.figures)})" if scn.figures else scn.name
     plots.plot_tracking(out / "tracking.png", res.t, res.y, res.yd, res.outputs.names, res.outputs.units, title)

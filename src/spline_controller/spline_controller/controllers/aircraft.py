@@ -869,17 +869,17 @@ def aircraft_metrics(result: Any, settle_time: float = 0.0) -> dict[str, Any]:
     t = np.asarray(result.t, dtype=float)
     nrm = np.sqrt(np.sum(E**2, axis=1))
     s = t >= settle_time
-    if not np.any(s):
-        raise ValueError(f"settle_time: {settle_time} is after the last sample {t[-1]}")
+    settled = bool(np.any(s))  # a run shorter than settle_time has no settled window (null)
     out: dict[str, Any] = {
         "state_names": list(STATE_NAMES),
         "settle_time": float(settle_time),
         "rms_state_error": float(np.sqrt(np.mean(nrm**2))),
         "max_state_error": float(nrm.max()),
-        "rms_state_error_settled": float(np.sqrt(np.mean(nrm[s] ** 2))),
-        "max_state_error_settled": float(nrm[s].max()),
+        "rms_state_error_settled": float(np.sqrt(np.mean(nrm[s] ** 2))) if settled else None,
+        "max_state_error_settled": float(nrm[s].max()) if settled else None,
         "rms_state_error_per_state": [float(v) for v in np.sqrt(np.mean(E**2, axis=0))],
-        "rms_state_error_per_state_settled": [float(v) for v in np.sqrt(np.mean(E[s] ** 2, axis=0))],
+        "rms_state_error_per_state_settled": (
+            [float(v) for v in np.sqrt(np.mean(E[s] ** 2, axis=0))] if settled else None),
     }
     for nm in INPUT_NAMES:
         key = f"sat_{nm}"
