@@ -110,6 +110,8 @@ def bench_scenario(quick: bool) -> None:
 CONTROLLER_SCENARIOS = {  # scenario -> goal µs per controller update (issues 4 and 5)
     "slosh_siso_sin": 100.0,
     "slosh_gimbal_track": 250.0,
+    "aircraft_nl_one_comp": 200.0,
+    "aircraft_nl_all_comp": 200.0,
 }
 
 
