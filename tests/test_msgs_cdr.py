@@ -353,3 +353,78 @@ def test_topic_table_gives_each_topic_one_type_and_profile():
 def test_qos_profile_validates_each_field(kwargs, field_name):
     with pytest.raises(ValueError, match=field_name):
         topics.QosProfile(**kwargs)
+
+
+# ============================================================================ CDR hot path (no message objects)
+from spline_msgs_py.convert import clock_cdr, encode_cdr  # noqa: E402
+
+
+@pytest.mark.parametrize("names, units", [
+    ((), ()), (("a",), ("m",)), (("x.theta", "x.theta_dot", "y.theta"), ("rad", "rad/s", "rad")),
+    (("ab",), ("",)), (("abc",), ("",)), (("u.thrust",), ("N",)), (("x.T",), ("°C",)),  # label length mod 4, UTF-8
+])
+def test_encode_cdr_is_the_serializers_bytes_and_decode_reads_them_like_the_message(names, units):
+    layout = SignalLayout(names, units)
+    rng = np.random.default_rng(len(layout.label))
+    encoders = serialize_dynamic("std_msgs/msg/Float64MultiArray", msg.schema_text("std_msgs/msg/Float64MultiArray"))
+    for _ in range(10):
+        t = float(rng.integers(0, 10**6)) * 1e-3
+        values = rng.normal(size=len(names)) * 10.0 ** rng.integers(-300, 300, size=len(names))
+        data = encode_cdr(layout, t, values)
+        m = encode(layout, t, values)
+        # two independent serializers: cyclonedds (the IDL struct) and mcap_ros2 (from the schema text)
+        assert data == msg.serialize(m)
+        n = layout.size
+        assert data == encoders["std_msgs/msg/Float64MultiArray"](
+            {"layout": {"dim": [{"label": layout.label, "size": n, "stride": n}], "data_offset": 0},
+             "data": [t, *values.tolist()]})
+        assert data.startswith(layout.cdr_prefix) and len(data) == len(layout.cdr_prefix) + 8 * n
+        for raw in (data, bytearray(data), memoryview(data)):
+            t2, v2 = decode(raw, layout)
+            assert t2 == t and np.array_equal(v2, values) and v2.dtype == np.float64
+
+
+@pytest.mark.parametrize("change, exc, reason", [
+    ({"data": [0.0, 1.0, 2.0]}, WrongLength, "wrong_length"),
+    ({"layout__dim__0__size": 5}, WrongLength, "wrong_length"),
+    ({"layout__dim__0__label": "t[s],x.theta[deg],x.theta_dot[rad/s],y.theta[rad]"}, LabelMismatch,
+     "label_mismatch"),
+    ({"data": [math.nan, 1.0, 2.0, 3.0]}, NonFinite, "non_finite"),
+    ({"data": [0.0, 1.0, -math.inf, 3.0]}, NonFinite, "non_finite"),
+    ({"layout__dim": []}, MalformedLayout, "malformed_layout"),
+    ({"layout__data_offset": 1}, MalformedLayout, "malformed_layout"),
+])
+def test_decode_of_cdr_bytes_rejects_with_the_message_paths_reason_and_text(change, exc, reason):
+    m = _with(encode(PENDULUM, 0.25, [1.0, 2.0, 3.0]), **change)
+    with pytest.raises(exc) as from_message:
+        decode(m, PENDULUM)
+    with pytest.raises(exc) as from_bytes:
+        decode(msg.serialize(m), PENDULUM)
+    assert from_bytes.value.reason == reason and str(from_bytes.value) == str(from_message.value)
+
+
+def test_decode_of_truncated_or_big_endian_cdr_bytes(humble):
+    data = encode_cdr(PENDULUM, 0.5, [1.0, 2.0, 3.0])
+    with pytest.raises(MalformedLayout, match="deserialize"):
+        decode(data[:-5], PENDULUM)
+    # a big-endian writer's bytes (rosbags) are not the little-endian prefix: decoded in full instead
+    m = encode(PENDULUM, 0.5, [1.0, 2.0, 3.0])
+    be = bytes(humble.serialize_cdr(to_rosbags(humble, "std_msgs/msg/Float64MultiArray", to_plain(m)),
+                                    "std_msgs/msg/Float64MultiArray", little_endian=False))
+    assert be[:2] == b"\x00\x00" and be != msg.serialize(m)
+    t, v = decode(be, PENDULUM)
+    assert t == 0.5 and v.tolist() == [1.0, 2.0, 3.0]
+
+
+def test_encode_cdr_checks_the_number_of_values_like_encode():
+    with pytest.raises(ValueError, match="values"):
+        encode_cdr(PENDULUM, 0.0, [1.0, 2.0])
+
+
+def test_clock_cdr_is_the_serialized_clock_message():
+    rng = np.random.default_rng(3)
+    for ns in [0, 999_999_999, 1_000_000_000, *rng.integers(0, 2**31 * 10**9, size=20).tolist()]:
+        sec, nanosec = divmod(int(ns), 10**9)
+        assert clock_cdr(ns) == msg.serialize(msg.Clock(clock=msg.Time(sec=sec, nanosec=nanosec)))
+    with pytest.raises(ValueError, match="time_ns"):
+        clock_cdr(-1)

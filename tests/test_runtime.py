@@ -583,3 +583,76 @@ def test_logger_throttles_per_call_site_and_formats_like_rcutils():
         log.error("once only", once=True)
     assert [line.split("]: ")[1] for line in lines] == ["late", "every time", "once only"] + ["every time"] * 4
     assert lines[0].startswith("[WARN] [") and "] [plant]: late" in lines[0]
+
+
+def test_one_spin_once_delivers_every_queued_sample_in_order_beyond_one_take():
+    # _dispatch takes in batches of 32 and goes on while they come back full (up to 256)
+    code = textwrap.dedent("""
+        from spline_msgs_py import msg, runtime
+        runtime.init([])
+        node = runtime.Node("batches")
+        got = []
+        node.create_subscription(msg.Int64, "/test/batches", lambda m: got.append(m.data), 200)
+        pub = node.create_publisher(msg.Int64, "/test/batches", 200)
+        assert pub.wait_for_subscriptions(1, 10.0)
+        for k in range(100):
+            pub.publish(msg.Int64(data=k))   # same participant: in the reader when publish returns
+        runtime.spin_once(node, timeout_sec=5.0)
+        print("GOT", got == list(range(100)), len(got))
+        runtime.shutdown()
+        """)
+    r = run_code(code, env=isolated_env())
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "GOT True 100"
+
+
+def test_sample_arriving_while_the_executor_spins_for_a_timer_is_delivered_before_the_timer():
+    # event order: a sample that arrives before a timer's deadline (e.g. a command just before the
+    # plant's tick) is handled before the timer callback, also during the final busy-wait. The
+    # busy-wait lead is forced to a quarter period (0.5 s of a 2 s timer) and the sample is sent
+    # 0.4 s before the deadline, well inside it.
+    code = textwrap.dedent("""
+        import threading, time
+        from spline_msgs_py import msg, runtime
+        runtime.init([])
+        node = runtime.Node("order")
+        events = []
+        ex = runtime.get_global_executor()
+        ex._wake._margin = lambda: 10**9
+        ex._wake.margin_ns = 10**9
+        node.create_subscription(msg.Int64, "/test/order", lambda m: events.append("sample"), 10)
+        pub = node.create_publisher(msg.Int64, "/test/order", 10)
+        assert pub.wait_for_subscriptions(1, 10.0)
+        timer = node.create_timer(2.0, lambda: events.append("timer"))
+        threading.Timer(1.6, lambda: pub.publish(msg.Int64(data=1))).start()
+        t0 = time.monotonic()
+        while "timer" not in events and time.monotonic() - t0 < 20:
+            runtime.spin_once(node, timeout_sec=5.0)
+        print("EVENTS", events, timer.missed)
+        runtime.shutdown()
+        """)
+    r = run_code(code, env=isolated_env())
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "EVENTS ['sample', 'timer'] 0"
+
+
+def test_cpu_list_parameter_and_realtime_priority_validation():
+    from spline_msgs_py.runtime import scheduling
+
+    assert scheduling.parse_cpu_list("") == ()
+    assert scheduling.parse_cpu_list("1") == (1,)
+    assert scheduling.parse_cpu_list(" 3, 0-1 ,1") == (0, 1, 3)
+    for bad in ("a", "2-1", "-1", "0-x"):
+        with pytest.raises(ValueError, match="cpu_affinity"):
+            scheduling.parse_cpu_list(bad)
+    for prio in (-1, 100):
+        with pytest.raises(ValueError, match="realtime_priority"):
+            scheduling.set_realtime_priority(prio)
+    import os
+    if hasattr(os, "sched_getaffinity"):
+        allowed = sorted(os.sched_getaffinity(0))
+        with pytest.raises(ValueError, match="cpu_affinity"):
+            scheduling.set_realtime_priority(0, [max(allowed) + 1000])
+        # priority 0 and the CPUs this process already has: changes nothing, needs no privilege
+        assert "normal scheduling" in scheduling.set_realtime_priority(0, allowed)
+        assert sorted(os.sched_getaffinity(0)) == allowed

@@ -20,7 +20,8 @@ if TYPE_CHECKING:
 
 __all__ = ["Publisher", "Subscription", "Timer"]
 
-_TAKE_BATCH = 32  # samples per take; _dispatch takes again while batches come back full
+_TAKE_BATCH = 32  # samples per take; _dispatch takes again while batches come back full ...
+_MAX_PER_DISPATCH = 256  # ... up to this many, so that a flood cannot starve timers and other readers
 
 
 # ============================================================================ entities
@@ -132,7 +133,8 @@ class Subscription:
         return _wait_matched(self, count, timeout_sec)
 
     def _dispatch(self) -> int:
-        """Take everything available and call the callback once per sample, in arrival order."""
+        """Take what is available (up to ``_MAX_PER_DISPATCH``) and call the callback once per
+        sample, in arrival order."""
         n = 0
         callback, deserialize = self.callback, (None if self.raw else self._deserialize)
         while True:
@@ -145,7 +147,7 @@ class Subscription:
                 if info.valid_data:
                     callback(data if deserialize is None else deserialize(data))
                     n += 1
-            if len(batch) < _TAKE_BATCH or self._deleted:  # a callback may destroy the subscription
+            if len(batch) < _TAKE_BATCH or n >= _MAX_PER_DISPATCH or self._deleted:  # (a callback may destroy it)
                 return n
 
     def destroy(self) -> bool:

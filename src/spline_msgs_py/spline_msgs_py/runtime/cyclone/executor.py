@@ -232,10 +232,10 @@ class SingleThreadedExecutor:
                     # polling the WaitSet: a sample that arrives before the deadline is
                     # delivered before the timer fires (event order; e.g. a plant's command
                     # just in time for its tick)
-                    ws, xs = self._ws_ref, self._xs
-                    n = len(xs)
+                    ws = self._ws_ref
                     while monotonic_ns() < deadline:
-                        triggered = _ws_wait(ws, xs, n, 0)
+                        xs = self._xs  # (re-read: a guard-triggered _sync may have resized it)
+                        triggered = _ws_wait(ws, xs, len(xs), 0)
                         if triggered > 0 and self._dispatch_triggered(triggered):
                             return
                     self._fire_due()
