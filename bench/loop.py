@@ -7,8 +7,10 @@ late commands included: the time from sending ``x_k`` to receiving the command t
 deadline misses, lockstep steps per second, and the CPU time each process spent per step
 (``cpu_s_run`` / steps: from the node's first sample to its end, so start-up is excluded; the
 sum over the four processes is what one step costs the machine). Figures depend on what else
-runs on the host, so each run also reports the 1-min load average at its start and the share of
-the CPUs other processes used during it (``/proc/stat`` busy time minus this run's processes).
+runs on the host, so each run also reports the 1-min load average at its start, the share of
+the CPUs other processes used during it (``/proc/stat`` busy time minus this run's processes)
+and the share the hypervisor stole from the virtual CPUs (``/proc/stat`` steal; no scheduling
+policy inside the guest helps against that).
 
 Run: ``.venv/bin/python bench/loop.py [--seconds 20] [--lockstep-steps 5000]
 [--scenario intro_spline_adaptive] [--runs rt1000,rt100,lockstep] [--realtime-priority P]``.
@@ -35,26 +37,31 @@ from spline_stack.launch import launch
 ORDER = ("plant", "controller", "reference", "recorder")
 
 
-def _busy_s() -> float:
-    """Busy CPU seconds of the whole host so far (all CPUs)."""
+def _cpu_times() -> tuple[float, float]:
+    """(busy, steal) CPU seconds of the whole machine so far (all CPUs): busy = user + nice +
+    system + irq + softirq; steal = time the hypervisor ran something else on our virtual CPUs."""
     with open("/proc/stat") as f:
         v = [int(x) for x in f.readline().split()[1:9]]
-    return (sum(v) - v[3] - v[4]) / os.sysconf("SC_CLK_TCK")
+    hz = os.sysconf("SC_CLK_TCK")
+    return (v[0] + v[1] + v[2] + v[5] + v[6]) / hz, v[7] / hz
 
 
 def run(label: str, scn_name: str, *, mode: str, rate: float, steps: int, dt: float, bag: Path,
         priority: int) -> dict:
     kw = {"realtime_priority": priority} if priority and mode == "realtime" else {}
     load = os.getloadavg()[0]
-    b0, w0, c0 = _busy_s(), time.monotonic(), time.process_time()
+    (b0, s0), w0, c0 = _cpu_times(), time.monotonic(), time.process_time()
     res = launch(scn_name, mode=mode, rate_hz=rate, duration=round(steps * dt, 9), bag=bag, **kw)
     wall = time.monotonic() - w0
     ours = sum(v for v in res["cpu_s"].values() if v) + time.process_time() - c0
-    foreign = max(0.0, (_busy_s() - b0 - ours) / (wall * (os.cpu_count() or 1)))
+    b1, s1 = _cpu_times()
+    ncpu = wall * (os.cpu_count() or 1)
+    foreign = max(0.0, (b1 - b0 - ours) / ncpu)
+    steal = max(0.0, (s1 - s0) / ncpu)
     p = res["plant"] or {}
     n = max(p.get("steps", 0), 1)
     run_cpu = res.get("cpu_run_s") or {}
-    return {"label": label, "plant": p, "load1": load, "foreign": foreign,
+    return {"label": label, "plant": p, "load1": load, "foreign": foreign, "steal": steal,
             "cpu_us_per_step": {k: (run_cpu.get(k) or float("nan")) / n * 1e6 for k in ORDER}}
 
 
@@ -65,7 +72,7 @@ def row(r: dict) -> str:
     steps = p.get("steps", 0)
     miss = p.get("deadline_misses", 0)
     sps = f"{p.get('steps_per_s', 0):.0f}" if r["label"] == "lockstep" else "-"
-    return (f"| {r['label']} | {r['load1']:.2f} / {100 * r['foreign']:.0f}% | {steps} | "
+    return (f"| {r['label']} | {r['load1']:.2f} / {100 * r['foreign']:.0f}% / {100 * r['steal']:.0f}% | {steps} | "
             f"{p.get('latency_ms_p50', nan):.3f} | {p.get('latency_ms_p99', nan):.3f} | "
             f"{p.get('latency_ms_max', nan):.3f} | {miss} ({100 * miss / max(steps, 1):.2f}%) | {sps} | "
             + " / ".join(f"{cpu[k]:.0f}" for k in ORDER) + f" (sum {sum(cpu.values()):.0f}) |")
@@ -87,7 +94,7 @@ def main() -> None:
     print(f"# bench/loop.py on {platform.node()} {platform.machine()}, {os.cpu_count()} cpu, "
           f"scenario {scn.name} (dt = {scn.dt} s), loopback Cyclone DDS{prio}")
     print(f"# command: {shlex.join([sys.executable] + sys.argv)}")
-    print("| run | load1 / others' CPU | steps | latency p50 [ms] | p99 [ms] | max [ms] | deadline misses | "
+    print("| run | load1 / others' CPU / steal | steps | latency p50 [ms] | p99 [ms] | max [ms] | deadline misses | "
           "steps/s | CPU us/step plant / controller / reference / recorder |")
     print("|---|---|---|---|---|---|---|---|---|")
     wanted = {s.strip() for s in args.runs.split(",") if s.strip()}

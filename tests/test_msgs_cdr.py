@@ -428,3 +428,29 @@ def test_clock_cdr_is_the_serialized_clock_message():
         assert clock_cdr(ns) == msg.serialize(msg.Clock(clock=msg.Time(sec=sec, nanosec=nanosec)))
     with pytest.raises(ValueError, match="time_ns"):
         clock_cdr(-1)
+
+
+def test_cached_prefix_serializer_of_any_float64_multiarray_equals_the_idl_serializer():
+    # what the adapter's Publisher uses for Float64MultiArray objects (any dims, labels, lengths)
+    from spline_msgs_py.convert import float64_multiarray_cdr
+
+    rng = np.random.default_rng(11)
+    cls = idl.IDL_TYPES["std_msgs/msg/Float64MultiArray"]
+    for _ in range(50):
+        sample = random_sample(cls, rng)
+        sample.data = sample.data[: int(rng.integers(0, len(sample.data) + 1))]  # also empty data
+        assert float64_multiarray_cdr(sample) == msg.serialize(sample)
+        assert float64_multiarray_cdr(sample) == msg.serialize(sample)  # second time: from the cache
+    bad = cls(layout=msg.MultiArrayLayout(dim=[msg.MultiArrayDimension("x", -1, 1)]), data=[1.0])
+    assert float64_multiarray_cdr(bad) is None  # left to the IDL serializer (which validates)
+
+
+def test_direct_clock_serializer_equals_the_idl_serializer():
+    from spline_msgs_py.convert import clock_message_cdr
+
+    rng = np.random.default_rng(12)
+    cls = idl.IDL_TYPES["rosgraph_msgs/msg/Clock"]
+    for _ in range(20):
+        sample = random_sample(cls, rng)
+        assert clock_message_cdr(sample) == msg.serialize(sample)
+    assert clock_message_cdr(cls(clock=msg.Time(sec=2**31, nanosec=0))) is None  # out of int32: IDL path

@@ -162,7 +162,7 @@ def test_bad_messages_on_every_input_topic_are_rejected_and_counted(tmp_path, ki
 
     scn = load_scenario(SCN)
     lay = layouts_for(scn.build_plant(), 1)
-    launcher, bag = start_launch(tmp_path, kind, "--mode", "lockstep", "--duration", "60")
+    launcher, bag = start_launch(tmp_path, kind, "--mode", "lockstep", "--duration", "600")
     obs = observer("/plant/diagnostics", "/controller/diagnostics", "/reference/diagnostics")
     # (topic, layout, subscribers to wait for: the node(s) under attack plus the recorder)
     targets = (("/controller/command", lay.command, 2), ("/plant/state", lay.state, 3), ("/reference", lay.reference, 2))
@@ -295,6 +295,8 @@ def test_kill_9_of_recorder_loses_at_most_the_last_second_and_recovery_repairs_i
     A = states(bag)
     kept = set(np.round(A[:, 0], 9))
     must = [t for t in seen if t <= box["t_kill"] - 1.0]
+    print(f"recorder kill -9 at t={box['t_kill']:.3f} s (last state seen): newest recovered state "
+          f"t={A[:, 0].max():.3f} s, loss {box['t_kill'] - A[:, 0].max():.3f} s")
     assert len(must) > 100
     assert all(round(t, 9) in kept for t in must)
     from rosbags.rosbag2 import Reader

@@ -47,7 +47,7 @@ import numpy as np
 __all__ = [
     "SplineMsgsError", "MessageRejected", "WrongLength", "LabelMismatch", "NonFinite",
     "MalformedLayout", "REJECT_REASONS", "SignalLayout", "TIME_ELEMENT", "encode", "decode", "encode_cdr",
-    "clock_cdr", "CDR_HEADER",
+    "clock_cdr", "CDR_HEADER", "float64_multiarray_cdr", "clock_message_cdr",
 ]
 
 
@@ -347,6 +347,49 @@ def clock_cdr(time_ns: int) -> bytes:
     if not 0 <= sec < 2**31:
         raise ValueError(f"time_ns: {time_ns} outside [0, 2**31 s)")
     return _CLOCK.pack(CDR_HEADER, sec, nanosec)
+
+
+_MULTIARRAY_PREFIXES: dict[tuple[Any, ...], bytes] = {}
+
+
+def float64_multiarray_cdr(message: Any) -> bytes | None:
+    """CDR bytes (XCDR1, little endian, header included) of any ``Float64MultiArray`` instance
+    (any number of dimensions), or None if a field has a type the fast path does not handle
+    (then serialize it the normal way, which validates). Byte for byte the IDL serializer's
+    output (tested on random samples), without its per-field Python machinery: the bytes in
+    front of ``data`` are cached per (labels, sizes, strides, data_offset, len(data))."""
+    try:
+        layout = message.layout
+        data = message.data
+        key = (tuple((d.label, d.size, d.stride) for d in layout.dim), layout.data_offset, len(data))
+        prefix = _MULTIARRAY_PREFIXES.get(key)
+        if prefix is None:
+            body = bytearray(_U32.pack(len(key[0])))
+            for label, size, stride in key[0]:
+                text = label.encode("utf-8") + b"\0"
+                body += _U32.pack(len(text)) + text
+                body += b"\0" * (-len(body) % 4)
+                body += _U32.pack(size) + _U32.pack(stride)
+            body += _U32.pack(key[1]) + _U32.pack(key[2])
+            if key[2]:
+                body += b"\0" * (-len(body) % 8)
+            prefix = CDR_HEADER + bytes(body)
+            if len(_MULTIARRAY_PREFIXES) >= 256:
+                _MULTIARRAY_PREFIXES.clear()
+            _MULTIARRAY_PREFIXES[key] = prefix
+        return prefix + struct.pack(f"<{len(data)}d", *data)
+    except (AttributeError, TypeError, ValueError, struct.error, UnicodeError):
+        return None
+
+
+def clock_message_cdr(message: Any) -> bytes | None:
+    """CDR bytes of a ``rosgraph_msgs/Clock`` instance, or None if a field is out of range or of
+    another type (then serialize it the normal way, which validates)."""
+    try:
+        stamp = message.clock
+        return _CLOCK.pack(CDR_HEADER, stamp.sec, stamp.nanosec)
+    except (AttributeError, TypeError, struct.error):
+        return None
 
 
 def _decode_cdr(data: bytes | bytearray | memoryview, layout: SignalLayout) -> tuple[float, np.ndarray]:

@@ -33,7 +33,7 @@ def _cmd_launch(args: argparse.Namespace) -> int:
     from .launch import launch
 
     res = launch(args.scenario, mode=args.mode, duration=args.duration, rate_hz=args.rate,
-                 bag=Path(args.bag) if args.bag else None)
+                 bag=Path(args.bag) if args.bag else None, realtime_priority=args.realtime_priority)
     print(json.dumps(res, indent=2))
     ok = res["plant"] is not None and res["recorder"] is not None
     return 0 if ok or res["interrupted"] else 1
@@ -94,6 +94,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--duration", type=float, default=0.0, help="run length [s] (default: the scenario's)")
     s.add_argument("--rate", type=float, default=0.0, help="realtime rate [Hz] (default: the scenario's)")
     s.add_argument("--bag", metavar="DIR", help="recording folder (default bags/NAME_MODE_TIME)")
+    s.add_argument("--realtime-priority", type=int, default=0, metavar="P",
+                   help="SCHED_FIFO priority for the loop nodes (root or CAP_SYS_NICE; 0 = normal scheduling)")
     s.set_defaults(func=_cmd_launch)
     s = sub.add_parser("analyze", help="metrics.json and plots from a recording (same fields as simulate)")
     s.add_argument("bag", metavar="BAG")

@@ -63,7 +63,7 @@ def replay_bag(directory: str | Path, *, rate: float = 1.0, topics: list[str] | 
                 if left <= 0:
                     break
                 time.sleep(min(left, 0.001) if left > 0.0015 else 0)
-            pubs[m.topic].publish(deserialize(m.data, m.type_name))
+            pubs[m.topic].publish(bytes(m.data))  # the recorded CDR, as received
             counts[m.topic] += 1
         time.sleep(0.2)  # let reliable writers deliver the tail before the participant goes away
     finally:

@@ -1,7 +1,7 @@
 """Optional Linux real-time scheduling for a node process (either backend; no DDS import).
 
-Off unless asked for (``realtime_priority`` node parameter, ``spline-stack launch
---realtime-priority P``): tests and CI never need it. A node asks once, at start-up, after the
+Off unless asked for (``realtime_priority`` node parameter, ``spline_stack.launch.launch(...,
+realtime_priority=P)``, ``bench/loop.py --realtime-priority P``): tests and CI never need it. A node asks once, at start-up, after the
 middleware exists, so its threads -- the executor's and the DDS receive/event threads, which
 sit on the state -> command path too -- are all switched; threads started later inherit the
 policy from the thread that starts them.

@@ -79,7 +79,7 @@ def apply_scheduling(node: Any) -> tuple[int, tuple[int, ...]]:
     threads) and ``cpu_affinity`` ("" = no pinning, default; e.g. "1" or "0-1") and apply them.
 
     Off by default and never needed for correctness; for realtime runs on a loaded host
-    (``spline-stack launch --realtime-priority P``). Without the privilege (root or
+    (``spline_stack.launch.launch(..., realtime_priority=P)``). Without the privilege (root or
     ``CAP_SYS_NICE``) the node warns and runs at normal priority.
 
     Raises

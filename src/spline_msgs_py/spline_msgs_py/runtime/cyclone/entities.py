@@ -11,6 +11,8 @@ from cyclonedds.core import DDSException, Listener, ReadCondition
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 
+from spline_msgs_py.convert import clock_message_cdr, float64_multiarray_cdr
+from spline_msgs_py.msg import idl as _idl
 from spline_msgs_py.topics import QosProfile
 
 from .context import _ANY_SAMPLE, _delete_entity, cyclone_qos
@@ -55,6 +57,8 @@ class Publisher:
         dds_topic = node._rt_ctx.topic("rt" + topic, msg_type)
         self._writer = DataWriter(node._rt_ctx.participant, dds_topic, qos=cyclone_qos(profile), listener=listener)
         self._ref = self._writer._ref
+        # Float64MultiArray and Clock objects: convert's direct serializers (~2 us instead of ~15-20 us)
+        self._fast = {_idl.Float64MultiArray: float64_multiarray_cdr, _idl.Clock: clock_message_cdr}.get(msg_type)
 
     @property
     def topic(self) -> str:
@@ -70,7 +74,8 @@ class Publisher:
         if isinstance(msg, (bytes, bytearray, memoryview)):
             data = bytes(msg)
         elif type(msg) is self.msg_type:
-            data = msg.serialize(use_version_2=False)
+            fast = self._fast
+            data = (fast(msg) if fast is not None else None) or msg.serialize(use_version_2=False)
         else:
             raise TypeError(f"publisher on {self.topic_name!r} expects {self.msg_type.__name__}, "
                             f"got {type(msg).__name__}")
