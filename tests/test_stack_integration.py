@@ -179,7 +179,10 @@ def test_bad_messages_on_every_input_topic_are_rejected_and_counted(tmp_path, ki
             seen[e["topic"]] = e["diag"]
         return all(seen.get(t, {}).get("rejected_total", 0) >= n for t, n in need.items())
 
-    obs.wait_for(enough)
+    try:
+        obs.wait_for(enough)
+    except AssertionError:
+        raise AssertionError(f"rejections seen: { {t: d.get('rejected_total') for t, d in seen.items()} }") from None
     plant_steps = seen["/plant/diagnostics"]["steps"]
     obs.stop()
     for inj in injectors:

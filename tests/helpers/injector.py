@@ -10,6 +10,7 @@ import time
 
 from spline_msgs_py import runtime, topics
 from spline_msgs_py.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
+from spline_plant.nodes.common import writer_qos
 
 
 def bad(kind: str, good_label: str, n: int, t: float) -> Float64MultiArray:
@@ -31,7 +32,9 @@ def main() -> int:
     spec = topics.spec_for(topic)
     runtime.init(args=[])
     node = runtime.Node("injector")
-    pub = node.create_publisher(spec.msg_type, spec.name, spec.qos)
+    # a deep writer history (as the nodes' own writers have): a reader that matched a moment
+    # after this writer saw it still gets the first messages by retransmission
+    pub = node.create_publisher(spec.msg_type, spec.name, writer_qos(spec))
     if not pub.wait_for_subscriptions(subs, 60.0):
         print(json.dumps({"error": "subscribers"}), flush=True)
         return 1
