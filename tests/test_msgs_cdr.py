@@ -10,6 +10,8 @@ each serializer must decode the cyclonedds bytes back to the sample.
 
 from __future__ import annotations
 
+import array
+import types
 import typing
 
 import numpy as np
@@ -45,7 +47,8 @@ def _random_value(hint, rng, depth):
         n = int(rng.integers(1, 4)) if depth < 3 else 0
         return [_random_value(hint.subtype, rng, depth + 1) for _ in range(n)]
     if isinstance(hint, idl_types.array):
-        return bytes(rng.integers(0, 256, hint.length).astype(np.uint8))
+        # a ROS byte: < 128, where rosbags (int8) and mcap_ros2 (uint8) read the same number
+        return bytes(rng.integers(0, 128 if _is_ros_byte(hint) else 256, hint.length).astype(np.uint8))
     if isinstance(hint, idl_types.bounded_str):
         return WORDS[int(rng.integers(0, len(WORDS) - 1))][: hint.max_length]
     if hint is str:
@@ -72,16 +75,23 @@ def to_plain(obj, signed_bytes: bool = False):
         return [b - 256 if signed_bytes and b > 127 else int(b) for b in obj]
     if isinstance(obj, np.ndarray):
         return obj.tolist()
-    if isinstance(obj, (list, tuple)):
+    if isinstance(obj, (list, tuple, array.array)):  # array.array: rclpy's float64[]
         return [to_plain(v, signed_bytes) for v in obj]
     if isinstance(obj, (bool, int, float, str)):
         return obj
     if hasattr(obj, "__dataclass_fields__"):
-        return {k: to_plain(getattr(obj, k), signed_bytes) for k in obj.__dataclass_fields__
-                if not k.startswith("__")}
+        hints = get_extended_type_hints(type(obj)) if isinstance(obj, IdlStruct) else {}
+        # a ROS ``byte`` (DiagnosticStatus.level) is a 1-byte bytes here, as in rclpy; an int elsewhere
+        return {k: (getattr(obj, k)[0] if _is_ros_byte(hints.get(k)) else to_plain(getattr(obj, k), signed_bytes))
+                for k in obj.__dataclass_fields__ if not k.startswith("__") and not k.isupper()}
     if hasattr(obj, "__slots__"):  # mcap_ros2 dynamic classes
-        return {k: to_plain(getattr(obj, k), signed_bytes) for k in obj.__slots__}
+        return {k: to_plain(getattr(obj, k), signed_bytes) for k in obj.__slots__
+                if not k.isupper()}  # constants (DiagnosticStatus.OK ...) are not fields
     raise AssertionError(f"cannot convert {obj!r}")
+
+
+def _is_ros_byte(hint) -> bool:
+    return isinstance(hint, idl_types.array) and hint.length == 1
 
 
 def to_rosbags(typestore, type_name: str, plain: dict):
@@ -114,6 +124,16 @@ def humble():
 
 
 @pytest.fixture(scope="module")
+def jazzy():
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def _reference(type_name, humble, jazzy):
+    """Humble's store, but Jazzy's for rmw_dds_common (Humble's Gid is 24 bytes: HUMBLE_DISCOVERY_TYPES)."""
+    return jazzy if type_name.startswith("rmw_dds_common/") else humble
+
+
+@pytest.fixture(scope="module")
 def from_our_schemas():
     """A rosbags type store built only from our schema texts (checks them independently)."""
     store = get_typestore(Stores.EMPTY)
@@ -124,7 +144,8 @@ def from_our_schemas():
 
 # ----------------------------------------------------------------------------- tests
 @pytest.mark.parametrize("type_name", ALL_TYPES)
-def test_cdr_bytes_equal_mcap_ros2_and_rosbags_for_random_samples(type_name, humble, from_our_schemas):
+def test_cdr_bytes_equal_mcap_ros2_and_rosbags_for_random_samples(type_name, humble, jazzy, from_our_schemas):
+    ref = _reference(type_name, humble, jazzy)  # rosbags' ROS 2 type store for this type
     rng = np.random.default_rng(abs(hash(type_name)) % 2**32)
     cls = idl.IDL_TYPES[type_name]
     encoders = serialize_dynamic(type_name, msg.schema_text(type_name))
@@ -137,14 +158,14 @@ def test_cdr_bytes_equal_mcap_ros2_and_rosbags_for_random_samples(type_name, hum
 
         mcap_plain = to_plain(sample, signed_bytes=True)
         assert encoders[type_name](mcap_plain) == data
-        assert bytes(humble.serialize_cdr(to_rosbags(humble, type_name, plain), type_name)) == data
+        assert bytes(ref.serialize_cdr(to_rosbags(ref, type_name, plain), type_name)) == data
         ours = from_our_schemas.serialize_cdr(to_rosbags(from_our_schemas, type_name, plain), type_name)
         assert bytes(ours) == data
 
         # round trips: every decoder reads the cyclonedds bytes back to the sample, exactly
         assert msg.deserialize(data, cls) == sample
         assert to_plain(decoders[type_name](data)) == mcap_plain
-        assert to_plain(humble.deserialize_cdr(data, type_name)) == plain
+        assert to_plain(ref.deserialize_cdr(data, type_name)) == plain
 
 
 @pytest.mark.parametrize("type_name", ALL_TYPES)
@@ -153,18 +174,19 @@ def test_default_constructed_message_equals_schema_defaults(type_name):
     # an empty dict encodes the .msg defaults; the IDL defaults must produce the same bytes.
     cls = idl.IDL_TYPES[type_name]
     encoders = serialize_dynamic(type_name, msg.schema_text(type_name))
-    assert msg.serialize(cls()) == encoders[type_name]({})
+    # (an empty object, not a dict: mcap_ros2 would read a "values" field as dict.values)
+    assert msg.serialize(cls()) == encoders[type_name](types.SimpleNamespace())
 
 
 def test_quaternion_defaults_to_identity_like_ros2():
-    q = msg.Quaternion()
+    q = idl.Quaternion()
     assert (q.x, q.y, q.z, q.w) == (0.0, 0.0, 0.0, 1.0)
 
 
 def test_float64_alignment_after_odd_string_needs_xcdr1():
     # "t[s]" + NUL = 5 bytes -> in XCDR1 the float64 data after it is aligned to 8, in XCDR2
     # only to 4.  ROS 2 uses XCDR1; this is why the runtime pins the representation.
-    m = msg.Float64MultiArray(layout=msg.MultiArrayLayout(dim=[msg.MultiArrayDimension("t[s]", 1, 1)]),
+    m = idl.Float64MultiArray(layout=idl.MultiArrayLayout(dim=[idl.MultiArrayDimension("t[s]", 1, 1)]),
                               data=[-1.5])
     v1 = m.serialize(use_version_2=False)
     v2 = m.serialize(use_version_2=True)
@@ -176,17 +198,33 @@ def test_float64_alignment_after_odd_string_needs_xcdr1():
 
 def test_deserialize_accepts_dds_padding():
     # DDS pads payloads to a multiple of 4; received raw bytes may carry up to 3 zero bytes.
-    s = msg.String(data="ab")  # 4 + 4 + 3 = 11 bytes
+    s = idl.String(data="ab")  # 4 + 4 + 3 = 11 bytes
     data = msg.serialize(s)
     assert len(data) == 11
-    assert msg.deserialize(data + b"\x00", msg.String) == s
+    assert msg.deserialize(data + b"\x00", idl.String) == s
 
 
 @pytest.mark.parametrize("type_name", ALL_TYPES)
-def test_schema_text_fields_match_rosbags_humble_definitions(type_name, humble, from_our_schemas):
+def test_schema_text_fields_match_rosbags_humble_definitions(type_name, humble, jazzy, from_our_schemas):
     # field names and types of every definition reachable from the schema, compared with the
-    # Humble type store's (independent of any sample values)
-    assert from_our_schemas.fielddefs[type_name] == humble.fielddefs[type_name]
+    # Humble type store's (independent of any sample values); rmw_dds_common with Jazzy's
+    assert from_our_schemas.fielddefs[type_name] == _reference(type_name, humble, jazzy).fielddefs[type_name]
+
+
+@pytest.mark.parametrize("type_name", sorted(idl.HUMBLE_DISCOVERY_TYPES))
+def test_humble_discovery_types_match_the_humble_store(type_name, humble):
+    defs = {**schemas.MSG_DEFINITIONS, **schemas.HUMBLE_DISCOVERY_DEFINITIONS}
+    store = get_typestore(Stores.EMPTY)
+    store.register(get_types_from_msg(msg.schema_text(type_name, defs), type_name))
+    assert store.fielddefs[type_name] == humble.fielddefs[type_name]
+    cls = idl.HUMBLE_DISCOVERY_TYPES[type_name]
+    assert cls.__idl_typename__ == idl.IDL_TYPES[type_name].__idl_typename__
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        sample = random_sample(cls, rng)
+        data = msg.serialize(sample)
+        assert bytes(humble.serialize_cdr(to_rosbags(humble, type_name, to_plain(sample)), type_name)) == data
+        assert msg.deserialize(data, cls) == sample
 
 
 def test_schema_text_uses_rosbag2_delimiters_and_order():
@@ -252,7 +290,7 @@ def test_encode_builds_the_convention_and_decode_inverts_it_exactly():
         assert list(m.data) == [t, *values.tolist()]
         (dim,) = m.layout.dim
         assert (dim.label, dim.size, dim.stride, m.layout.data_offset) == (PENDULUM.label, 4, 4, 0)
-        t2, v2 = decode(msg.deserialize(msg.serialize(m), msg.Float64MultiArray), PENDULUM)
+        t2, v2 = decode(msg.deserialize(msg.serialize(m), idl.Float64MultiArray), PENDULUM)
         assert t2 == t and np.array_equal(v2, values) and v2.dtype == np.float64
         # the label alone (e.g. read from a bag) recovers names and units
         assert SignalLayout.parse(dim.label) == PENDULUM
@@ -267,7 +305,7 @@ def test_decode_accepts_rclpy_style_array_data_and_returns_a_copy():
 
 
 def _with(m, **changes):
-    m = msg.deserialize(msg.serialize(m), msg.Float64MultiArray)
+    m = msg.deserialize(msg.serialize(m), idl.Float64MultiArray)
     for path, value in changes.items():
         obj = m
         *parents, leaf = path.split("__")
@@ -275,6 +313,25 @@ def _with(m, **changes):
             obj = getattr(obj, p) if not p.isdigit() else obj[int(p)]
         setattr(obj, leaf, value)
     return m
+
+
+def _rclpy_roundtrip(data: bytes, m) -> bool:
+    """rclpy deserializes ``data`` to a message equal to ``m`` (the backend's message), and
+    serializing that gives bytes of the same length whose every non-padding byte equals ours."""
+    from rclpy.serialization import deserialize_message, serialize_message
+    from std_msgs.msg import Float64MultiArray as RosArray
+
+    ros = deserialize_message(data, RosArray)
+    same = (list(ros.data) == list(m.data) and ros.layout.dim[0].label == m.layout.dim[0].label
+            and ros.layout.dim[0].size == m.layout.dim[0].size)
+    theirs = serialize_message(ros)
+    label_end = 4 + 4 + 4 + len(m.layout.dim[0].label.encode()) + 1  # header, dim count, length, text, NUL
+    pad_end = label_end + (-label_end % 4)
+    data_start = pad_end + 4 + 4 + 4 + 4  # size, stride, data_offset, data length
+    aligned = data_start + (-(data_start - 4) % 8)  # float64 aligned to 8 from the CDR origin
+    mask = set(range(label_end, pad_end)) | set(range(data_start, aligned))
+    return same and len(theirs) >= len(data) and all(
+        a == b for i, (a, b) in enumerate(zip(data, theirs)) if i not in mask)
 
 
 @pytest.mark.parametrize("change, exc, reason", [
@@ -301,7 +358,7 @@ def test_decode_rejects_messages_that_break_the_convention(change, exc, reason):
 
 def test_decode_rejects_two_dimensions():
     m = encode(PENDULUM, 0.0, [1.0, 2.0, 3.0])
-    m.layout.dim.append(msg.MultiArrayDimension("extra", 1, 1))
+    m.layout.dim.append(idl.MultiArrayDimension("extra", 1, 1))
     with pytest.raises(MalformedLayout):
         decode(m, PENDULUM)
 
@@ -333,8 +390,8 @@ def test_encode_checks_the_number_of_values():
 
 
 def test_topic_table_gives_each_topic_one_type_and_profile():
-    assert set(topics.TOPICS) == {"/plant/state", "/reference", "/controller/command", "/clock",
-                                  "/plant/diagnostics", "/controller/diagnostics", "/reference/diagnostics"}
+    assert set(topics.TOPICS) == {"/plant/state", "/reference", "/controller/command", "/clock", "/diagnostics"}
+    assert topics.TOPICS["/diagnostics"].msg_type_name == "diagnostic_msgs/msg/DiagnosticArray"
     for name, spec in topics.TOPICS.items():
         assert spec.name == name and spec.dds_topic_name == "rt" + name
         assert spec.msg_type_name in msg.TYPE_NAMES
@@ -372,9 +429,13 @@ def test_encode_cdr_is_the_serializers_bytes_and_decode_reads_them_like_the_mess
         values = rng.normal(size=len(names)) * 10.0 ** rng.integers(-300, 300, size=len(names))
         data = encode_cdr(layout, t, values)
         m = encode(layout, t, values)
-        # two independent serializers: cyclonedds (the IDL struct) and mcap_ros2 (from the schema text)
-        assert data == msg.serialize(m)
         n = layout.size
+        # two independent serializers: cyclonedds (the IDL struct) and mcap_ros2 (from the schema text)
+        assert data == msg.serialize(idl.Float64MultiArray(
+            layout=idl.MultiArrayLayout(dim=[idl.MultiArrayDimension(layout.label, n, n)]), data=[t, *values]))
+        # and ROS 2's own (rclpy, Fast CDR): it reads our bytes back to the message; its own bytes
+        # differ from ours only in padding, which Fast CDR leaves unwritten
+        assert _rclpy_roundtrip(data, m)
         assert data == encoders["std_msgs/msg/Float64MultiArray"](
             {"layout": {"dim": [{"label": layout.label, "size": n, "stride": n}], "data_offset": 0},
              "data": [t, *values.tolist()]})
@@ -408,10 +469,10 @@ def test_decode_of_truncated_or_big_endian_cdr_bytes(humble):
     with pytest.raises(MalformedLayout, match="deserialize"):
         decode(data[:-5], PENDULUM)
     # a big-endian writer's bytes (rosbags) are not the little-endian prefix: decoded in full instead
-    m = encode(PENDULUM, 0.5, [1.0, 2.0, 3.0])
+    m = msg.deserialize(data, idl.Float64MultiArray)
     be = bytes(humble.serialize_cdr(to_rosbags(humble, "std_msgs/msg/Float64MultiArray", to_plain(m)),
                                     "std_msgs/msg/Float64MultiArray", little_endian=False))
-    assert be[:2] == b"\x00\x00" and be != msg.serialize(m)
+    assert be[:2] == b"\x00\x00" and be[4:] != data[4:]
     t, v = decode(be, PENDULUM)
     assert t == 0.5 and v.tolist() == [1.0, 2.0, 3.0]
 
@@ -425,7 +486,7 @@ def test_clock_cdr_is_the_serialized_clock_message():
     rng = np.random.default_rng(3)
     for ns in [0, 999_999_999, 1_000_000_000, *rng.integers(0, 2**31 * 10**9, size=20).tolist()]:
         sec, nanosec = divmod(int(ns), 10**9)
-        assert clock_cdr(ns) == msg.serialize(msg.Clock(clock=msg.Time(sec=sec, nanosec=nanosec)))
+        assert clock_cdr(ns) == msg.serialize(idl.Clock(clock=idl.Time(sec=sec, nanosec=nanosec)))
     with pytest.raises(ValueError, match="time_ns"):
         clock_cdr(-1)
 
@@ -441,7 +502,7 @@ def test_cached_prefix_serializer_of_any_float64_multiarray_equals_the_idl_seria
         sample.data = sample.data[: int(rng.integers(0, len(sample.data) + 1))]  # also empty data
         assert float64_multiarray_cdr(sample) == msg.serialize(sample)
         assert float64_multiarray_cdr(sample) == msg.serialize(sample)  # second time: from the cache
-    bad = cls(layout=msg.MultiArrayLayout(dim=[msg.MultiArrayDimension("x", -1, 1)]), data=[1.0])
+    bad = cls(layout=idl.MultiArrayLayout(dim=[idl.MultiArrayDimension("x", -1, 1)]), data=[1.0])
     assert float64_multiarray_cdr(bad) is None  # left to the IDL serializer (which validates)
 
 
@@ -453,4 +514,4 @@ def test_direct_clock_serializer_equals_the_idl_serializer():
     for _ in range(20):
         sample = random_sample(cls, rng)
         assert clock_message_cdr(sample) == msg.serialize(sample)
-    assert clock_message_cdr(cls(clock=msg.Time(sec=2**31, nanosec=0))) is None  # out of int32: IDL path
+    assert clock_message_cdr(cls(clock=idl.Time(sec=2**31, nanosec=0))) is None  # out of int32: IDL path

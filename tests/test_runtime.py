@@ -24,26 +24,30 @@ from procs import NodeProcess, isolated_env, run_code, run_helper  # noqa: E402
 from rt_common import LAYOUT, sample, string_sample  # noqa: E402
 
 from spline_msgs_py import msg  # noqa: E402
-from spline_msgs_py.convert import encode  # noqa: E402
+from spline_msgs_py.convert import encode, encode_cdr  # noqa: E402
 from spline_msgs_py.runtime import arguments, dds_config, parameters  # noqa: E402
 from spline_msgs_py.runtime.errors import ArgumentError, ParamsFileError  # noqa: E402
 
 
-def _start_pair(topic: str, count: int, *, kind: str = "array", raw: bool = False, period: str = "0.001"):
+def _start_pair(topic: str, count: int, *, kind: str = "array", raw: bool = False, period: str = "0.001",
+                talker_backend: str = "cyclone", listener_backend: str = "cyclone"):
     env = isolated_env()
     listener = NodeProcess("rt_listener.py", "--topic", topic, "--count", str(count), "--kind", kind,
-                           *(["--raw"] if raw else []), env=env)
+                           *(["--raw"] if raw else []), env=dict(env, SPLINE_STACK_BACKEND=listener_backend))
     talker = NodeProcess("rt_talker.py", "--topic", topic, "--count", str(count), "--kind", kind,
-                         "--period", period, env=env)
+                         "--period", period, env=dict(env, SPLINE_STACK_BACKEND=talker_backend))
     listener.expect("READY")
     talker.expect("READY")
     return talker, listener
 
 
 # ============================================================================ pub/sub
-def test_talker_to_listener_delivers_every_sample_in_order_with_exact_values():
+@pytest.mark.parametrize("talker_backend,listener_backend", [
+    ("cyclone", "cyclone"), ("rclpy", "rclpy"), ("rclpy", "cyclone"), ("cyclone", "rclpy")])
+def test_talker_to_listener_delivers_every_sample_in_order_with_exact_values(talker_backend, listener_backend):
     n = 500  # 0.5 s at 1 kHz through ROS-default reliable QoS (depth 100 for a loaded CI host)
-    talker, listener = _start_pair("/test/chatter", n)
+    talker, listener = _start_pair("/test/chatter", n, talker_backend=talker_backend,
+                                   listener_backend=listener_backend)
     with talker, listener:
         assert talker.expect("MATCHED") == "MATCHED subs=1"  # graph count (count_subscribers)
         assert listener.expect("MATCHED") == "MATCHED pubs=1"
@@ -72,7 +76,7 @@ def test_raw_subscription_bytes_equal_cyclonedds_serialization_of_the_same_sampl
         talker.send("go")
         lines = listener.lines("RAW", n)
         for k, line in enumerate(lines, start=1):
-            expected = msg.serialize(encode(LAYOUT, *sample(k)))
+            expected = encode_cdr(LAYOUT, *sample(k))  # = cyclonedds' bytes (tests/test_msgs_cdr.py)
             assert bytes.fromhex(line.split()[1]) == expected, f"sample {k}"
         assert listener.stop() == 0 and talker.stop() == 0
 
@@ -101,7 +105,9 @@ def test_raw_string_bytes_are_the_cdr_bytes_padded_to_a_multiple_of_4():
         assert listener.stop() == 0 and talker.stop() == 0
 
 
-def test_ros_discovery_info_lists_the_node_and_its_writer():
+@pytest.mark.parametrize("distro, gid_size", [("", 16), ("humble", 24)])
+def test_ros_discovery_info_lists_the_node_and_its_writer(distro, gid_size):
+    # Jazzy's layout by default (16-byte Gid); SPLINE_STACK_ROS_DISTRO=humble: Humble's (24 bytes)
     from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication
     from cyclonedds.core import Policy, ReadCondition, WaitSet
     from cyclonedds.domain import Domain, DomainParticipant
@@ -112,12 +118,13 @@ def test_ros_discovery_info_lists_the_node_and_its_writer():
     from spline_msgs_py.runtime.cyclone.context import _ANY_SAMPLE, _delete_entity, cyclone_qos
     from spline_msgs_py.topics import QosProfile
 
-    env = isolated_env()
+    env = isolated_env(SPLINE_STACK_ROS_DISTRO=distro, ROS_DISTRO="")
+    info_cls = idl.HumbleParticipantEntitiesInfo if distro == "humble" else idl.ParticipantEntitiesInfo
     domain_id = int(env["ROS_DOMAIN_ID"])
     domain = Domain(domain_id, dds_config.LOOPBACK_CONFIG)
     dp = DomainParticipant(domain_id)
     try:
-        reader = DataReader(dp, Topic(dp, "ros_discovery_info", idl.ParticipantEntitiesInfo),
+        reader = DataReader(dp, Topic(dp, "ros_discovery_info", info_cls),
                             qos=cyclone_qos(QosProfile("reliable", "transient_local", "keep_last", 1)))
         ws = WaitSet(dp)
         ws.attach(ReadCondition(reader, _ANY_SAMPLE))
@@ -149,9 +156,12 @@ def test_ros_discovery_info_lists_the_node_and_its_writer():
             assert endpoint.qos[Policy.Durability] == Policy.Durability.Volatile
             assert endpoint.qos[Policy.History] == Policy.History.KeepLast(100)
             assert isinstance(endpoint.qos[Policy.Reliability], Policy.Reliability.Reliable)
+            assert endpoint.qos[Policy.Userdata].data == (
+                f"typehash={msg.type_hash('std_msgs/msg/Float64MultiArray')};".encode())
             gids = {bytes(g.data[:16]) for g in talker_info.writer_gid_seq}
             assert keys and keys <= gids, "the DDS writer of /test/disc is listed as the node's writer"
-            assert all(bytes(g.data[16:]) == bytes(8) for g in talker_info.writer_gid_seq)
+            assert all(len(g.data) == gid_size and bytes(g.data[16:]) == bytes(gid_size - 16)
+                       for g in talker_info.writer_gid_seq)
             assert talker.stop() == 0
     finally:
         _delete_entity(dp)
@@ -166,14 +176,14 @@ def _params(result) -> dict:
 
 def test_parameters_from_command_line_are_typed_by_their_defaults():
     r = run_helper("rt_param_node.py", "--ros-args", "-p", "gain:=2", "-p", "count:=7", "-p", "label:=abc",
-                   "-p", "enabled:=true", "-p", "weights:=[1, 2.5]", "-p", "gains.kp:=1e-3", env=isolated_env())
+                   "-p", "enabled:=true", "-p", "weights:=[1, 2]", "-p", "gains.kp:=1e-3", env=isolated_env())
     assert r.returncode == 0, r.stderr
     p = _params(r)
     assert p["gain"] == [2.0, "DOUBLE"]  # int given for a float parameter: converted
     assert p["count"] == [7, "INTEGER"]
     assert p["label"] == ["abc", "STRING"]
     assert p["enabled"] == [True, "BOOL"]
-    assert p["weights"] == [[1.0, 2.5], "DOUBLE_ARRAY"]
+    assert p["weights"] == [[1.0, 2.0], "DOUBLE_ARRAY"]  # integer list given for a float list: converted
     assert p["gains.kp"] == [0.001, "DOUBLE"]  # ROS reads 1e-3 as a float (PyYAML alone: a string)
     assert p["knots"] == [[0.0, 0.5, 1.0], "DOUBLE_ARRAY"]  # default kept
     # set_parameters: read-only rejected, callback rejects gain < 0, type error, valid change applied
@@ -235,9 +245,10 @@ def test_unknown_parameter_in_node_section_of_file_fails_naming_it(tmp_path):
     assert r.returncode == 2 and "'bogus'" in r.stderr and str(f) in r.stderr
 
 
-def test_node_spinning_exits_zero_and_quietly_on_sigterm_and_sigint():
+@pytest.mark.parametrize("backend", ["cyclone", "rclpy"])
+def test_node_spinning_exits_zero_and_quietly_on_sigterm_and_sigint(backend):
     for sig in (signal.SIGTERM, signal.SIGINT):
-        with NodeProcess("rt_param_node.py", "--spin", env=isolated_env()) as node:
+        with NodeProcess("rt_param_node.py", "--spin", env=isolated_env(SPLINE_STACK_BACKEND=backend)) as node:
             node.expect("PARAMS")
             assert node.stop(sig) == 0
             assert node.stderr == ""
@@ -282,7 +293,7 @@ def test_topic_table_topics_refuse_other_reliability_durability_or_type():
                 node.create_publisher(*args)
             except runtime.TopicMismatch as exc:
                 print("REFUSED", exc)
-        d = node.create_publisher(msg.Float64MultiArray, "/plant/diagnostics")
+        d = node.create_publisher(msg.DiagnosticArray, "/diagnostics")
         assert d.qos_profile == topics.DIAGNOSTICS
         # history depth is endpoint-local: a recorder may keep a deeper reader history
         import dataclasses
@@ -359,7 +370,7 @@ def test_ros_args_parsing_remaps_levels_and_removal():
             "--log-level", "debug", "-e", "/enclave", "-p", "a.b:=[1, 2]", "--", "--after"]
     ra = arguments.parse_ros_args(argv)
     assert (ra.node_name, ra.namespace, ra.remaps) == ("plant2", "/sim", {"state": "/x/state"})
-    assert ra.log_levels == {"": "debug"} and ra.params == [("a.b", [1, 2])]
+    assert ra.log_levels == {"": "debug"} and ra.params == [("/**", "a.b", [1, 2])]
     assert arguments.remove_ros_args(argv) == ["prog", "--mine", "--after"]
     with pytest.raises(ArgumentError, match="--bogus"):
         arguments.parse_ros_args(["--ros-args", "--bogus"])
@@ -369,7 +380,7 @@ def test_ros_args_parsing_remaps_levels_and_removal():
 
 @pytest.mark.parametrize("text, value", [
     ("2", 2), ("2.0", 2.0), ("1e-3", 1e-3), ("-2E+4", -2e4), ("true", True), ("False", False),
-    ("abc", "abc"), ("'1'", "1"), ("[1, 2.5]", [1, 2.5]), ("[a, b]", ["a", "b"]), (".inf", float("inf")),
+    ("abc", "abc"), ("'1'", "1"), ("[1.0, 2.5]", [1.0, 2.5]), ("[a, b]", ["a", "b"]), (".inf", float("inf")),
 ])
 def test_param_values_are_parsed_as_ros2_yaml(text, value):
     assert arguments.parse_param_value(text) == value
@@ -433,102 +444,24 @@ def test_loopback_config_is_set_only_when_the_user_gave_none(monkeypatch):
         dds_config.ensure_dds_config()
 
 
-# ============================================================================ rclpy pass-through
-_FAKE_RCLPY = {
-    "rclpy/__init__.py": """
-_ok = [False]
-def init(args=None, **kw): _ok[0] = True
-def ok(context=None): return _ok[0]
-def try_shutdown(context=None): _ok[0] = False
-def spin(node, executor=None): raise KeyboardInterrupt
-def spin_once(node, executor=None, timeout_sec=None): pass
-def get_global_executor(): return None
-""",
-    "rclpy/executors.py": "class SingleThreadedExecutor: pass\nclass ExternalShutdownException(Exception): pass\n",
-    "rclpy/exceptions.py": ("class InvalidParameterTypeException(Exception): pass\n"
-                            "class InvalidParameterValueException(Exception): pass\n"),
-    "rclpy/qos.py": """
-import enum
-class ReliabilityPolicy(enum.Enum): RELIABLE = 1; BEST_EFFORT = 2
-class DurabilityPolicy(enum.Enum): TRANSIENT_LOCAL = 1; VOLATILE = 2
-class HistoryPolicy(enum.Enum): KEEP_LAST = 1; KEEP_ALL = 2
-class QoSProfile:
-    def __init__(self, **kw): self.__dict__.update(kw)
-""",
-    "rclpy/parameter.py": """
-import enum
-class Parameter:
-    class Type(enum.IntEnum): NOT_SET = 0; BOOL = 1; INTEGER = 2; DOUBLE = 3; STRING = 4
-    def __init__(self, name, type_=None, value=None):
-        self.name, self.value = name, value
-        self.type_ = type_ if type_ is not None else {bool: 1, int: 2, float: 3, str: 4}.get(type(value), 0)
-""",
-    "rclpy/node.py": """
-from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.parameter import Parameter
-class _Endpoint:
-    def __init__(self, topic, qos): self.topic_name, self.qos = topic, qos
-    def get_subscription_count(self): return 1
-class Node:
-    def __init__(self, node_name, *, namespace=None, parameter_overrides=None, **kw):
-        self._name, self._parameters = node_name, {}
-        self._parameter_overrides = {p.name: p for p in (parameter_overrides or [])}
-    def get_fully_qualified_name(self): return '/' + self._name
-    def resolve_topic_name(self, topic): return topic if topic.startswith('/') else '/' + topic
-    def create_publisher(self, msg_type, topic, qos, **kw): return _Endpoint(topic, qos)
-    def create_subscription(self, msg_type, topic, cb, qos, raw=False, **kw):
-        e = _Endpoint(topic, qos); e.raw = raw; return e
-    def create_timer(self, period, cb, group=None, clock=None):
-        class T: pass
-        t = T(); t.callback = cb; return t
-    def count_publishers(self, topic): return 1
-    def has_parameter(self, name): return name in self._parameters
-    def declare_parameter(self, name, value=None, descriptor=None, ignore_override=False):
-        given = self._parameter_overrides.get(name)
-        if given is not None:
-            if type(given.value) is not type(value):
-                raise InvalidParameterTypeException(name)
-            value = given.value
-        p = Parameter(name, value=value); p.descriptor = descriptor
-        self._parameters[name] = p
-        return p
-""",
-    "rcl_interfaces/__init__.py": "",
-    "rcl_interfaces/msg.py": """
-class ParameterDescriptor:
-    def __init__(self, description='', read_only=False): self.description, self.read_only = description, read_only
-class SetParametersResult:
-    def __init__(self, successful=True, reason=''): self.successful, self.reason = successful, reason
-""",
-    "builtin_interfaces/__init__.py": "",
-    "builtin_interfaces/msg.py": "from spline_msgs_py.msg.idl import Time, Duration\n",
-    "std_msgs/__init__.py": "",
-    "std_msgs/msg.py": ("from spline_msgs_py.msg.idl import Bool, Float64, Float64MultiArray, Header, Int64, "
-                        "MultiArrayDimension, MultiArrayLayout, String\n"),
-    "geometry_msgs/__init__.py": "",
-    "geometry_msgs/msg.py": ("from spline_msgs_py.msg.idl import Point, Pose, PoseStamped, Quaternion, Twist, "
-                             "TwistStamped, Vector3, Vector3Stamped, Wrench, WrenchStamped\n"),
-    "rosgraph_msgs/__init__.py": "",
-    "rosgraph_msgs/msg.py": "from spline_msgs_py.msg.idl import Clock\n",
-}
-
-
-def test_rclpy_backend_wrapper_against_a_stand_in_rclpy(tmp_path):
-    # rclpy cannot be installed here: check the pass-through's own logic (QoS table, parameter
-    # descriptor/int->float/errors, unknown overrides, timer.missed, quiet spin) on a stand-in.
-    for rel, text in _FAKE_RCLPY.items():
-        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
-        (tmp_path / rel).write_text(textwrap.dedent(text))
+# ============================================================================ rclpy layer
+def test_rclpy_backend_layer_on_real_rclpy():
+    # the layer's own logic on real rclpy (Jazzy wheels): QoS table, parameter descriptor,
+    # int -> float override, typed errors, unknown overrides, timer.missed, and a spin that a
+    # stop request (what SIGINT/SIGTERM and the plant's end of run do) ends quietly
     code = textwrap.dedent("""
         import time
         from spline_msgs_py import msg, runtime, topics
         from rclpy.parameter import Parameter
         assert runtime.BACKEND == "rclpy" and msg.BACKEND == "rclpy"
+        import std_msgs.msg
+        assert msg.Float64MultiArray is std_msgs.msg.Float64MultiArray
         runtime.init([])
         node = runtime.Node("n", "", parameter_overrides=[Parameter("gain", value=2), Parameter("typo", value=1.0)])
         p = node.declare_parameter("gain", 1.0, "a gain", read_only=True)
-        assert p.value == 2.0 and isinstance(p.value, float) and p.descriptor.read_only
-        assert p.descriptor.description == "a gain"
+        assert p.value == 2.0 and isinstance(p.value, float)
+        d = node.describe_parameter("gain")
+        assert d.read_only and d.description == "a gain"
         node._parameter_overrides["count"] = Parameter("count", value="x")
         try:
             node.declare_parameter("count", 3)
@@ -541,32 +474,41 @@ def test_rclpy_backend_wrapper_against_a_stand_in_rclpy(tmp_path):
             assert "'typo'" in str(exc)
             print("UNKNOWN")
         pub = node.create_publisher(msg.Float64MultiArray, "/plant/state")
-        assert pub.qos.durability.name == "VOLATILE" and pub.qos.depth == 10
-        assert pub.wait_for_subscriptions(1, 0.1)
-        diag = node.create_subscription(msg.Float64MultiArray, "/plant/diagnostics", print, None, raw=True)
-        assert diag.qos.durability.name == "TRANSIENT_LOCAL" and diag.raw
+        assert pub.qos_profile.durability.name == "VOLATILE" and pub.qos_profile.depth == 10
+        diag = node.create_subscription(msg.DiagnosticArray, "/diagnostics", print, None, raw=True)
+        assert diag.qos_profile.durability.name == "TRANSIENT_LOCAL" and diag.raw
         try:
             node.create_publisher(msg.String, "/plant/state")
         except runtime.TopicMismatch:
             print("MISMATCH")
-        now = [0]
+        real = time.monotonic_ns
+        now = [real()]
         time.monotonic_ns = lambda: now[0]  # steady clock under test control
-        t = node.create_timer(0.01, lambda: None)
-        now[0] = 10_100_000  # on time for deadline 1
+        t = node.create_timer(10.0, lambda: None)
+        start = now[0]
+        now[0] = start + 10_100_000_000  # on time for deadline 1
         t.callback()
-        now[0] = 45_000_000  # the executor got here 3.5 periods later: deadlines 2 and 3 skipped
-        t.callback()
-        assert t.missed == 2, t.missed
-        now[0] = 50_200_000
+        now[0] = start + 45_000_000_000  # the executor got here 3.5 periods later: 2 and 3 skipped
         t.callback()
         assert t.missed == 2, t.missed
+        now[0] = start + 50_200_000_000
+        t.callback()
+        assert t.missed == 2, t.missed
+        time.monotonic_ns = real
+        t.cancel()
         node._spline_overrides_checked = True
-        runtime.spin(node)  # the stand-in raises KeyboardInterrupt: spin returns quietly
+        stopper = node.create_timer(0.05, runtime.request_shutdown)
+        t0 = time.monotonic()
+        runtime.spin(node)  # returns on the stop request, no exception
+        assert time.monotonic() - t0 < 5.0 and not runtime.ok()
+        pub.publish(msg.Float64MultiArray(data=[0.0]))  # the context is still valid after spin
+        assert runtime.flush(pub, 0.1)
+        node.destroy_node()
         runtime.shutdown()
         print("OK")
         """)
-    env = isolated_env(SPLINE_STACK_BACKEND="rclpy", PYTHONPATH=str(tmp_path))
-    r = run_code(code, env=env)
+    env = isolated_env(SPLINE_STACK_BACKEND="rclpy")
+    r = run_code(code, env=env, timeout=60)
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == ["TYPEERROR", "UNKNOWN", "MISMATCH", "OK"]
 

@@ -1,8 +1,12 @@
 """The node stack as real processes on loopback DDS: lockstep equals in-process, rates, recording
 completeness, replay, bad-input rejection, controller death and return, SIGINT and kill -9.
 
-Every test runs on its own ROS_DOMAIN_ID so concurrent runs do not see each other, and
-synchronises on events (READY lines, observed messages, process exits), not on sleeps.
+Every test runs once per backend (real rclpy with Fast DDS, and the Cyclone DDS adapter): the
+``backend`` fixture sets ``SPLINE_STACK_BACKEND`` for every process the test starts. Mixed
+stacks (the plant on one backend, controller and reference on the other) are in
+``test_mixed_backends.py``. Every test runs on its own ROS_DOMAIN_ID so concurrent runs do not
+see each other, and synchronises on events (READY lines, observed messages, process exits),
+not on sleeps.
 """
 from __future__ import annotations
 
@@ -21,6 +25,7 @@ import numpy as np
 import pytest
 
 from spline_msgs_py.bag import read_messages, recover, summary
+from spline_msgs_py.diagnostics import ERROR, OK, WARN, decode_statuses
 from spline_msgs_py.msg import deserialize
 from spline_plant.scenario import load_scenario
 from spline_stack.launch import NodeProcess, launch
@@ -29,13 +34,19 @@ from spline_stack.simulate import run_scenario
 
 HELPERS = Path(__file__).parent / "helpers"
 SCN = "intro_spline_adaptive"
-_domain = iter(range(150 + os.getpid() % 50, 232))
+_domain = iter(list(range(150 + os.getpid() % 50, 232)) * 4)
 
 
-@pytest.fixture(autouse=True)
-def own_domain(monkeypatch):
+@pytest.fixture(autouse=True, params=["rclpy", "cyclone"])
+def backend(request, monkeypatch):
+    """Every process of the test on one backend, on a domain of its own, loopback only."""
+    monkeypatch.setenv("SPLINE_STACK_BACKEND", request.param)
     monkeypatch.setenv("ROS_DOMAIN_ID", str(next(_domain)))
     monkeypatch.setenv("PYTHONUNBUFFERED", "1")
+    monkeypatch.setenv("SPLINE_STACK_DDS", "loopback")
+    monkeypatch.delenv("CYCLONEDDS_URI", raising=False)
+    monkeypatch.delenv("ROS_AUTOMATIC_DISCOVERY_RANGE", raising=False)
+    return request.param
 
 
 class Proc:
@@ -117,14 +128,19 @@ def test_lockstep_networked_run_equals_in_process_and_every_message_is_recorded(
     plant = res["plant"]
     assert counts["/plant/state"] == plant["states_published"] == 1001
     assert counts["/clock"] == plant["states_published"]
-    diag = {}
-    for m in read_messages(bag, ["/controller/diagnostics", "/reference/diagnostics"]):
-        msg = deserialize(m.data, m.type_name)
-        names = msg.layout.dim[0].label.split(",")
-        diag[m.topic] = {n.split("[")[0].removeprefix("diag."): v for n, v in zip(names, msg.data)}
-    assert counts["/controller/command"] == diag["/controller/diagnostics"]["commands_published"] == 1001
-    assert counts["/reference"] == diag["/reference/diagnostics"]["references_published"]
+    diag, levels = {}, {}
+    for m in read_messages(bag, ["/diagnostics"]):
+        for st in decode_statuses(deserialize(m.data, m.type_name)):
+            diag[st.name] = st.values  # the last status of each node: its final counters
+            levels.setdefault(st.name, set()).add(st.level)
+    assert counts["/controller/command"] == diag["controller"]["commands_published"] == 1001
+    assert counts["/reference"] == diag["reference"]["references_published"]
+    assert diag["plant"]["steps"] == 1000 and diag["plant"]["states_published"] == 1001
     assert plant["deadline_misses"] == 0 and plant["safe_steps"] == 0
+    assert levels == {"plant": {OK}, "controller": {OK}, "reference": {OK}}  # a clean run is OK throughout
+    # each node's last status is its final one, sent on the way out (end of run for the plant,
+    # SIGINT from the launcher for the others) and received before its writer went
+    assert all(d.get("final") == 1 for d in diag.values()), diag
     # controller replay: the regression check reproduces every recorded command exactly
     rep = replay_controller(bag)
     assert rep["compared"] == 1001 and rep["max_abs_diff"] == 0.0
@@ -163,7 +179,16 @@ def test_bad_messages_on_every_input_topic_are_rejected_and_counted(tmp_path, ki
     scn = load_scenario(SCN)
     lay = layouts_for(scn.build_plant(), 1)
     launcher, bag = start_launch(tmp_path, kind, "--mode", "lockstep", "--duration", "600")
-    obs = observer("/plant/diagnostics", "/controller/diagnostics", "/reference/diagnostics")
+    try:
+        _bad_messages_run(launcher, bag, scn, lay, kind)
+    finally:
+        if launcher.poll() is None:  # a failed check: stop the stack, never leave it running
+            launcher.send_signal(signal.SIGINT)
+            launcher.wait(60)
+
+
+def _bad_messages_run(launcher, bag, scn, lay, kind):
+    obs = observer("/diagnostics")
     # (topic, layout, subscribers to wait for: the node(s) under attack plus the recorder)
     targets = (("/controller/command", lay.command, 2), ("/plant/state", lay.state, 3), ("/reference", lay.reference, 2))
     injectors = [Proc([str(HELPERS / "injector.py"), topic, kind, "30", "100", layout.label, str(len(layout.names)),
@@ -173,19 +198,21 @@ def test_bad_messages_on_every_input_topic_are_rejected_and_counted(tmp_path, ki
     # events: each node's counters show every injected message rejected
     # (a node's keep-last-10 reader may drop a sample when the host stalls it for ~0.1 s; a
     # dropped sample is never accepted either, which the exactness check below confirms)
-    need = {"/plant/diagnostics": 27, "/controller/diagnostics": 54, "/reference/diagnostics": 27}
-    seen = {}
+    need = {"plant": 27, "controller": 54, "reference": 27}
+    seen, level = {}, {}
 
     def enough(e):
         if "diag" in e:
-            seen[e["topic"]] = e["diag"]
+            seen[e["node"]] = e["diag"]
+            level[e["node"]] = e["level"]
         return all(seen.get(t, {}).get("rejected_total", 0) >= n for t, n in need.items())
 
     try:
         obs.wait_for(enough)
     except AssertionError:
         raise AssertionError(f"rejections seen: { {t: d.get('rejected_total') for t, d in seen.items()} }") from None
-    plant_steps = seen["/plant/diagnostics"]["steps"]
+    plant_steps = seen["plant"]["steps"]
+    assert level == {"plant": WARN, "controller": WARN, "reference": WARN}  # >= REJECTED_WARN rejections
     obs.stop()
     for inj in injectors:
         inj.stop()
@@ -193,7 +220,7 @@ def test_bad_messages_on_every_input_topic_are_rejected_and_counted(tmp_path, ki
     assert launcher.wait(60) == 0
     reasons = {"wrong_length": "wrong_length", "nonfinite": "non_finite", "bad_label": "label_mismatch",
                "no_layout": "malformed_layout"}
-    assert any(reasons[kind] in k for k in seen["/plant/diagnostics"]), seen["/plant/diagnostics"]
+    assert any(reasons[kind] in k for k in seen["plant"]), seen["plant"]
     # the loop kept running during the attack, and it is still exactly the in-process run
     A = states(bag)
     _, first = np.unique(A[:, 0], return_index=True)  # lockstep retransmissions repeat a sample
@@ -209,13 +236,14 @@ def test_plant_applies_safe_command_when_controller_dies_and_resumes_with_a_new_
 
     def chaos(procs):
         def run():
-            obs = observer("/plant/diagnostics", "/controller/command:50")
+            obs = observer("/diagnostics", "/controller/command:50")
             try:
                 first = obs.wait_for(lambda e: e.get("topic") == "/controller/command" and e["n"] > 200)
                 ctl = next(p for p in procs if p.name == "controller")
                 ctl.proc.kill()  # kill -9
                 events["killed"] = True
-                obs.wait_for(lambda e: e.get("topic") == "/plant/diagnostics" and e["diag"]["safe_steps"] > 0)
+                obs.wait_for(lambda e: e.get("node") == "plant" and e["diag"]["safe_steps"] > 0
+                             and e["level"] == ERROR)  # the plant reports the safe command as ERROR
                 new = NodeProcess.start("controller", {
                     "scenario": str(Path(load_scenario(SCN).source).resolve()), "mode": "realtime",
                     "duration": 6.0, "rate_hz": 1000.0}, dict(os.environ), None)
@@ -393,3 +421,29 @@ def test_analyze_of_a_recording_gives_the_simulate_metrics(tmp_path):
         assert rec["aircraft"][key] == pytest.approx(sim["aircraft"][key], rel=1e-9)
     assert rec["message_counts"]["/plant/state"] == 1001
     assert (tmp_path / "an" / "state_errors.png").exists() and (tmp_path / "an" / "alpha.png").exists()
+
+
+@pytest.mark.parametrize("name,sig", [("plant", signal.SIGTERM), ("controller", signal.SIGINT),
+                                      ("controller", signal.SIGTERM), ("reference", signal.SIGTERM)])
+def test_node_ends_on_a_signal_with_exit_0_a_final_status_and_no_traceback(name, sig):
+    from spline_stack.launch import NODE_MODULES
+
+    obs = observer("/diagnostics", "/plant/state")
+    p = subprocess.Popen([sys.executable, "-m", NODE_MODULES[name], "--ros-args", "-p", f"scenario:={SCN}",
+                          "-p", "mode:=lockstep"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        # event: the node runs and its diagnostics writer has matched the observer (a first,
+        # periodic status arrived; the plant starts once the observer subscribes to its state)
+        if name != "plant":
+            assert p.stdout.readline().startswith("READY")
+        obs.wait_for(lambda e: e.get("node") == name and "final" not in e["diag"], timeout=30)
+        p.send_signal(sig)
+        _, err = p.communicate(timeout=30)
+        assert p.returncode == 0, err
+        assert "Traceback" not in err and "Error" not in err, err
+        final = obs.wait_for(lambda e: e.get("node") == name and e["diag"].get("final") == 1, timeout=30)
+        assert final["level"] == OK
+    finally:
+        obs.stop()
+        if p.poll() is None:
+            p.kill()

@@ -8,12 +8,15 @@
   <license>Apache-2.0</license>
 
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>spline_msgs_py</exec_depend>
-  <exec_depend>spline_controller</exec_depend>
   <exec_depend>spline_plant</exec_depend>
+  <exec_depend>spline_controller</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ros2bag</exec_depend>
+  <exec_depend>rosbag2_storage_mcap</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -13,16 +13,20 @@ from spline_msgs_py.msg import Float64MultiArray, MultiArrayDimension, MultiArra
 from spline_plant.nodes.common import writer_qos
 
 
+def _dim(label: str, n: int) -> MultiArrayDimension:
+    return MultiArrayDimension(label=label, size=n, stride=n)  # keywords: rclpy's classes take no positionals
+
+
 def bad(kind: str, good_label: str, n: int, t: float) -> Float64MultiArray:
     if kind == "wrong_length":
         data = [t] + [0.0] * (n + 3)
-        return Float64MultiArray(layout=MultiArrayLayout(dim=[MultiArrayDimension(good_label, len(data), len(data))]), data=data)
+        return Float64MultiArray(layout=MultiArrayLayout(dim=[_dim(good_label, len(data))]), data=data)
     if kind == "nonfinite":
         data = [t] + [math.nan] * n
-        return Float64MultiArray(layout=MultiArrayLayout(dim=[MultiArrayDimension(good_label, len(data), len(data))]), data=data)
+        return Float64MultiArray(layout=MultiArrayLayout(dim=[_dim(good_label, len(data))]), data=data)
     if kind == "bad_label":
         data = [t] + [0.0] * n
-        return Float64MultiArray(layout=MultiArrayLayout(dim=[MultiArrayDimension("t[s],q[m]", len(data), len(data))]), data=data)
+        return Float64MultiArray(layout=MultiArrayLayout(dim=[_dim("t[s],q[m]", len(data))]), data=data)
     return Float64MultiArray(data=[t, 1.0])
 
 

@@ -1,14 +1,15 @@
 """Test helper process: subscribes to stack topics and prints one JSON line per event.
 
-usage: stack_observer.py TOPIC[:EVERY] ...   e.g. /plant/state:100 /plant/diagnostics
+usage: stack_observer.py TOPIC[:EVERY] ...   e.g. /plant/state:100 /diagnostics
 Prints {"ready": true} once its subscriptions exist, then {"topic", "t", "data"} lines (every
-EVERY-th message of that topic; diagnostics as name -> value dicts).
+EVERY-th message of that topic); for /diagnostics one {"topic", "node", "level", "diag"} line
+per status, the counters as a name -> value dict.
 """
 import json
 import sys
 
 from spline_msgs_py import runtime, topics
-from spline_msgs_py.convert import SignalLayout
+from spline_msgs_py.diagnostics import decode_statuses
 
 
 def main() -> int:
@@ -26,14 +27,14 @@ def main() -> int:
             counts[spec.name] = n + 1
             if n % every:
                 return
+            if spec is topics.DIAGNOSTICS_TOPIC:
+                for st in decode_statuses(msg):
+                    print(json.dumps({"topic": spec.name, "n": n + 1, "t": st.stamp_ns / 1e9, "node": st.name,
+                                      "level": st.level, "diag": st.values}), flush=True)
+                return
             data = list(msg.data)
-            out = {"topic": spec.name, "n": n + 1, "t": data[0] if data else None}
-            if spec.name.endswith("diagnostics"):
-                lay = SignalLayout.parse(msg.layout.dim[0].label)
-                out["diag"] = {k.removeprefix("diag."): v for k, v in zip(lay.names, data[1:])}
-            else:
-                out["data"] = data
-            print(json.dumps(out), flush=True)
+            print(json.dumps({"topic": spec.name, "n": n + 1, "t": data[0] if data else None, "data": data}),
+                  flush=True)
         return cb
 
     for spec, every in specs:

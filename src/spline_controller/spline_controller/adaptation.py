@@ -66,6 +66,11 @@ class AdaptiveSpline:
         Leakage for :meth:`adapt_sigma`.
     anchor : float or ndarray, optional
         ``theta^0`` of sigma-modification; default ``theta0``. Must lie inside the box.
+
+    Notes
+    -----
+    :meth:`set_gamma` and :meth:`set_sigma` change the gains between two updates (live tuning);
+    a uniform ``gamma = 0`` is admitted there and freezes the estimate exactly.
     """
 
     def __init__(
@@ -106,6 +111,7 @@ class AdaptiveSpline:
         self._kval = np.zeros(self.basis.nnz)
         # Uniform gain as a scalar (cheaper); 0.0 means "use the vector".
         self._g0 = float(self.gamma[0]) if np.all(self.gamma == self.gamma[0]) else 0.0
+        self._frozen = False  # Gamma = 0 (set_gamma): every law is theta_dot = 0
         self._bounded = bool(np.any(np.isfinite(self.lower)) or np.any(np.isfinite(self.upper)))
         self.reset()
 
@@ -143,6 +149,67 @@ class AdaptiveSpline:
         self._scale = 1.0
         if self._list:
             self._wl = v.tolist()
+
+    # -- live gains --------------------------------------------------------------------------
+    @property
+    def uniform_gamma(self) -> float | None:
+        """``gamma`` of a uniform gain ``Gamma = gamma I``; None if ``Gamma`` is not uniform."""
+        g0 = float(self.gamma[0])
+        return g0 if bool(np.all(self.gamma == g0)) else None
+
+    def set_gamma(self, gamma: float) -> None:
+        """Set a uniform adaptation gain ``Gamma = gamma I`` from the next ``adapt_*`` call.
+
+        ``gamma >= 0``; ``0`` freezes the estimate (every law is then ``theta_hat_dot = 0``, and
+        the estimate stays bit for bit where it is). The estimate itself is unchanged.
+
+        Raises
+        ------
+        ValueError
+            If ``gamma`` is not finite or negative.
+        """
+        v = float(gamma)
+        if not math.isfinite(v) or v < 0:
+            raise ValueError(f"gamma: adaptation gain must be finite and >= 0, got {gamma}")
+        self.gamma = np.full(self.size, v)
+        self._g0 = v
+        self._frozen = v == 0.0
+        if self._list:
+            self._gl = self.gamma.tolist()
+
+    def set_sigma(self, sigma: float) -> None:
+        """Set the sigma-modification leakage from the next :meth:`adapt_sigma` call (``>= 0``).
+
+        The estimate is unchanged; switching between ``sigma = 0`` and ``sigma > 0`` changes only
+        its internal representation (see :meth:`reset`).
+
+        Raises
+        ------
+        ValueError
+            If ``sigma`` is not finite or negative.
+        """
+        v = float(sigma)
+        if not math.isfinite(v) or v < 0:
+            raise ValueError(f"sigma: leakage must be finite and >= 0, got {sigma}")
+        if v == self.sigma:
+            return
+        leaky = v > 0.0
+        if leaky != self._leaky:
+            theta = self.theta
+            self.sigma = v
+            self._leaky = leaky
+            self._w = theta - self.anchor if leaky else theta
+            self._scale = 1.0
+            self._list = self._b1 is not None and not leaky
+            if self._list:
+                self._wl = self._w.tolist()
+                self._lo, self._hi, self._gl = self.lower.tolist(), self.upper.tolist(), self.gamma.tolist()
+                self._start = 0
+                self._vl = []
+            self._idx = None
+            self._phi = None
+        else:
+            self.sigma = v
 
     # -- evaluation --------------------------------------------------------------------------
     def __call__(self, x: ArrayLike) -> float:
@@ -216,10 +283,12 @@ class AdaptiveSpline:
         if self._list:
             if not self._vl:
                 raise RuntimeError("evaluate the approximator before adapting it")
-            self._step(slice(0), dt * signal, self._vl)  # type: ignore[arg-type]
+            if not self._frozen:
+                self._step(slice(0), dt * signal, self._vl)  # type: ignore[arg-type]
             return
         idx, phi = self.regressor()
-        self._step(idx, dt * signal, phi)
+        if not self._frozen:
+            self._step(idx, dt * signal, phi)
 
     def adapt_normalized(self, dt: float, target: float, kappa: float) -> None:
         """Normalised gradient (5.46)-(5.49) on a regression error with a measured signal.
@@ -231,6 +300,8 @@ class AdaptiveSpline:
         the estimate; see the errata.)
         """
         idx, phi = self.regressor()
+        if self._frozen:
+            return
         if self._list:
             theta = np.array(self._wl[idx])
             eps = float(theta @ phi) - target
@@ -253,6 +324,8 @@ class AdaptiveSpline:
         idx, phi = self.regressor()
         if self.sigma == 0.0:
             self.adapt_gradient(dt, signal)
+            return
+        if self._frozen:
             return
         if self._g0:
             decay = 1.0 - dt * self._g0 * self.sigma

@@ -13,7 +13,9 @@ from typing import Any
 
 import numpy as np
 
+from spline_msgs_py import topics
 from spline_msgs_py.bag import read_messages, summary
+from spline_msgs_py.diagnostics import LEVEL_NAMES, decode_statuses
 from spline_msgs_py.convert import SignalLayout
 from spline_msgs_py.msg import deserialize
 
@@ -44,9 +46,10 @@ class Signal:
 @dataclass
 class Recording:
     signals: dict[str, Signal]
-    diagnostics: dict[str, dict[str, float]]
+    diagnostics: dict[str, dict[str, float]]  # node name -> its last counters on /diagnostics
     counts: dict[str, int]
     metadata: dict[str, Any]
+    levels: dict[str, dict[str, Any]]  # node name -> last and worst diagnostic level, last message
 
 
 def _signal(directory: Path, topic: str) -> Signal | None:
@@ -67,14 +70,24 @@ def _signal(directory: Path, topic: str) -> Signal | None:
     return Signal(A[:, 0], A[:, 1:], layout, np.array(times, dtype=np.int64))
 
 
-def _last_diagnostics(directory: Path, topic: str) -> dict[str, float]:
-    last = None
-    for m in read_messages(directory, [topic]):
-        last = deserialize(m.data, m.type_name)
-    if last is None:
-        return {}
-    layout = SignalLayout.parse(last.layout.dim[0].label)
-    return {n.removeprefix("diag."): float(v) for n, v in zip(layout.names, list(last.data)[1:])}
+def _last_diagnostics(directory: Path) -> tuple[dict[str, dict[str, float]], dict[str, dict[str, Any]]]:
+    """Each node's last counters on ``/diagnostics``, and its level: the last one and the worst
+    seen (``{"plant": {"level": "OK", "worst_level": "WARN", "message": ...}}``)."""
+    values: dict[str, dict[str, float]] = {}
+    levels: dict[str, dict[str, Any]] = {}
+    for m in read_messages(directory, [topics.DIAGNOSTICS_TOPIC.name]):
+        try:
+            statuses = decode_statuses(deserialize(m.data, m.type_name))
+        except Exception:  # noqa: BLE001 - a foreign or malformed message: keep the run's own
+            continue
+        for st in statuses:
+            values[st.name] = st.values
+            worst = max(st.level, levels.get(st.name, {}).get("_worst", st.level))
+            levels[st.name] = {"level": LEVEL_NAMES.get(st.level, str(st.level)), "message": st.message,
+                               "worst_level": LEVEL_NAMES.get(worst, str(worst)), "_worst": worst}
+    for v in levels.values():
+        v.pop("_worst")
+    return values, levels
 
 
 def load_recording(directory: str | Path) -> Recording:
@@ -82,10 +95,9 @@ def load_recording(directory: str | Path) -> Recording:
     s = summary(directory)
     signals = {t: sig for t in ("/plant/state", "/reference", "/controller/command")
                if (sig := _signal(directory, t)) is not None}
-    diags = {t: _last_diagnostics(directory, t)
-             for t in ("/plant/diagnostics", "/controller/diagnostics", "/reference/diagnostics")}
+    diags, levels = _last_diagnostics(directory)
     counts = {name: int(info.message_count) for name, info in s.topics.items()} if hasattr(s, "topics") else {}
-    return Recording(signals, diags, counts, dict(getattr(s, "metadata", {}) or {}))
+    return Recording(signals, diags, counts, dict(getattr(s, "metadata", {}) or {}), levels)
 
 
 def _align(t_ref: np.ndarray, t: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -129,10 +141,11 @@ def analyze(directory: str | Path, out: str | Path) -> dict[str, Any]:
     m["mode"] = meta.get("mode")
     m["samples_with_command_and_reference"] = int(ok.sum())
     m["message_counts"] = rec.counts
-    plant_diag = rec.diagnostics.get("/plant/diagnostics", {})
+    plant_diag = rec.diagnostics.get("plant", {})
     m["deadline_misses"] = int(plant_diag.get("deadline_misses", 0))
     m["safe_steps"] = int(plant_diag.get("safe_steps", 0))
     m["diagnostics"] = rec.diagnostics
+    m["diagnostic_levels"] = rec.levels
     if len(st.log_time_ns) > 1:
         period = np.diff(st.log_time_ns) / 1e9
         m["state_period_s"] = {"median": float(np.median(period)), "p99": float(np.percentile(period, 99)),

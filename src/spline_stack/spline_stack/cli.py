@@ -30,13 +30,25 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_launch(args: argparse.Namespace) -> int:
-    from .launch import launch
+    from .launch import describe_exit, launch
 
     res = launch(args.scenario, mode=args.mode, duration=args.duration, rate_hz=args.rate,
-                 bag=Path(args.bag) if args.bag else None, realtime_priority=args.realtime_priority)
+                 bag=Path(args.bag) if args.bag else None, realtime_priority=args.realtime_priority,
+                 backend=args.backend)
     print(json.dumps(res, indent=2))
-    ok = res["plant"] is not None and res["recorder"] is not None
-    return 0 if ok or res["interrupted"] else 1
+    codes = ", ".join(f"{name} {describe_exit(rc)}" for name, rc in res["returncodes"].items())
+    if res["failed"]:
+        print(f"spline-stack: launch failed: {codes}", file=sys.stderr)
+        return 1
+    if res["plant"] is None or res["recorder"] is None:
+        if res["interrupted"]:
+            print(f"spline-stack: interrupted: {codes}", file=sys.stderr)
+            return 0
+        print(f"spline-stack: launch failed: no final report from "
+              f"{' and '.join(n for n in ('plant', 'recorder') if res[n] is None)} ({codes})", file=sys.stderr)
+        return 1
+    print(f"spline-stack: done: {codes}", file=sys.stderr)
+    return 0
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
@@ -96,6 +108,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--bag", metavar="DIR", help="recording folder (default bags/NAME_MODE_TIME)")
     s.add_argument("--realtime-priority", type=int, default=0, metavar="P",
                    help="SCHED_FIFO priority for the loop nodes (root or CAP_SYS_NICE; 0 = normal scheduling)")
+    s.add_argument("--backend", choices=("rclpy", "cyclone"), default=None,
+                   help="middleware of every node (default: rclpy where importable, else the Cyclone adapter)")
     s.set_defaults(func=_cmd_launch)
     s = sub.add_parser("analyze", help="metrics.json and plots from a recording (same fields as simulate)")
     s.add_argument("bag", metavar="BAG")

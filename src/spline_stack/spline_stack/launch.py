@@ -12,6 +12,14 @@ The plant exits at the end of the run; the launcher then stops the controller an
 (SIGINT), and the recorder last, which finalises the bag. SIGINT to the launcher does the same
 at once. A ROS 2 machine can use ``launch/stack.launch.py`` instead (``ros2 bag record -s mcap``).
 
+Every node's exit code is reported (``returncodes``); ``failed`` lists each node that exited
+non-zero or was killed by a signal, and the command line exits 1 if any did.
+
+``backend`` picks the middleware of every node (``"rclpy"``, the default where rclpy is
+importable, or ``"cyclone"``, the project's adapter), or of each node separately
+(``{"plant": "cyclone", "controller": "rclpy", ...}``): the nodes speak the same RTPS wire, so
+a mixed stack runs as one.
+
 ``realtime_priority=P`` (off by default; needs root or ``CAP_SYS_NICE``) runs the loop's
 threads with ``SCHED_FIFO``: controller ``P+2`` (it must answer first), plant ``P+1``, reference
 ``P`` (it has a whole period of slack); the recorder keeps normal priority (deep queues).
@@ -26,11 +34,11 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["LaunchError", "NodeProcess", "launch", "node_command"]
+__all__ = ["LaunchError", "NodeProcess", "launch", "node_command", "node_backends", "describe_exit"]
 
 NODE_MODULES = {
     "plant": "spline_plant.nodes.plant_node",
@@ -42,6 +50,43 @@ NODE_MODULES = {
 
 class LaunchError(RuntimeError):
     pass
+
+
+BACKENDS = ("rclpy", "cyclone")
+
+
+def node_backends(backend: "str | Mapping[str, str] | None") -> dict[str, str | None]:
+    """Backend of each node: one name for all, a mapping per node (missing nodes: the default),
+    or None (each node's own default: ``SPLINE_STACK_BACKEND`` or rclpy where importable).
+
+    Raises
+    ------
+    LaunchError
+        For an unknown backend or node name (the message names it).
+    """
+    if backend is None or isinstance(backend, str):
+        chosen = {name: backend for name in NODE_MODULES}
+    else:
+        unknown = sorted(set(backend) - set(NODE_MODULES))
+        if unknown:
+            raise LaunchError(f"backend: unknown node(s) {unknown}; nodes are {sorted(NODE_MODULES)}")
+        chosen = {name: backend.get(name) for name in NODE_MODULES}
+    for name, b in chosen.items():
+        if b is not None and b not in BACKENDS:
+            raise LaunchError(f"backend: {b!r} for {name} is not one of {BACKENDS}")
+    return chosen
+
+
+def describe_exit(returncode: int | None) -> str:
+    """``"exit 0"``, ``"exit 2"``, ``"killed by SIGKILL"`` or ``"still running"``."""
+    if returncode is None:
+        return "still running"
+    if returncode < 0:
+        try:
+            return f"killed by {signal.Signals(-returncode).name}"
+        except ValueError:
+            return f"killed by signal {-returncode}"
+    return f"exit {returncode}"
 
 
 def node_command(name: str, params: dict[str, object]) -> list[str]:
@@ -129,6 +174,7 @@ def launch(
     scenario: str, *, mode: str = "realtime", duration: float = 0.0, bag: Path | None = None,
     rate_hz: float = 0.0, log_dir: Path | None = None, startup_timeout: float = 60.0,
     extra_params: dict[str, dict[str, object]] | None = None, on_started=None, realtime_priority: int = 0,
+    backend: "str | Mapping[str, str] | None" = None,
 ) -> dict:
     """Run one scenario as four processes; return the plant's and recorder's final counters.
 
@@ -137,6 +183,7 @@ def launch(
     node's CPU seconds (``cpu_s``) and those since its first sample (``cpu_run_s``: the run
     without start-up).
     """
+    backends = node_backends(backend)
     if not 0 <= int(realtime_priority) <= 97:
         raise LaunchError(f"realtime_priority: must be 0 (off) or 1..97 (the controller gets +2), "
                           f"got {realtime_priority}")
@@ -164,7 +211,9 @@ def launch(
     interrupted = False
 
     def start(name: str, params: dict[str, object]) -> NodeProcess:
-        p = NodeProcess.start(name, {**common, **params, **prio.get(name, {}), **extra.get(name, {})}, env, log_dir)
+        node_env = dict(env, SPLINE_STACK_BACKEND=backends[name]) if backends[name] else env
+        p = NodeProcess.start(name, {**common, **params, **prio.get(name, {}), **extra.get(name, {})}, node_env,
+                              log_dir)
         procs.append(p)
         return p
 
@@ -201,11 +250,22 @@ def launch(
         "plant": next((p.result("plant_done") for p in procs if p.name == "plant"), None),
         "recorder": next((p.result("recorder_done") for p in procs if p.name == "recorder"), None),
         "returncodes": {p.name: p.proc.returncode for p in procs},
+        "failed": {p.name: describe_exit(p.proc.returncode) for p in procs if p.proc.returncode != 0},
+        "backends": {p.name: backends[p.name] or _default_backend(env) for p in procs},
         "cpu_s": {p.name: _cpu(p) for p in procs},
         "cpu_run_s": {p.name: _cpu(p, "cpu_s_run") for p in procs},
         "logs": str(log_dir),
     }
     return result
+
+
+def _default_backend(env: Mapping[str, str]) -> str:
+    forced = env.get("SPLINE_STACK_BACKEND", "").strip().lower()
+    if forced:
+        return forced
+    import importlib.util
+
+    return "rclpy" if importlib.util.find_spec("rclpy") is not None else "cyclone"
 
 
 def main_args(args: Sequence[str] | None = None) -> None:  # pragma: no cover - convenience

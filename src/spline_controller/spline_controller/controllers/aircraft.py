@@ -47,7 +47,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..adaptation import AdaptiveSpline
 from ..bspline import TensorBSplineBasis, UniformBSplineBasis
-from .base import ControllerBase
+from .base import ControllerBase, Tunable
 
 FloatArray = NDArray[np.float64]
 
@@ -662,6 +662,11 @@ class AircraftJetController(ControllerBase):
     on jet channels (in ``[v_min, v_max]`` when compensated), ``u_i`` [deg] elsewhere. The
     reference model ``x_m`` is integrated here (:func:`zoh_reference_model`) from ``x_m0`` at
     the first sample; samples skipped by :meth:`update` are caught up with ``r`` held.
+
+    Tunable gains (:meth:`~.base.ControllerBase.set_tunable`): with ``v_eta`` on compensated
+    channels, ``epsilon`` (``>= 0``) and ``rho`` (``> 0``) of (6.47); with adaptive compensation
+    and ``adapt``, per jet channel ``<input>.gamma_N`` and ``<input>.gamma_s`` (``Gamma_1``,
+    ``Gamma_2`` of (6.29)/(6.30), ``>= 0``; 0 freezes that estimate).
     """
 
     def __init__(self, params: AircraftControlParams,
@@ -692,6 +697,27 @@ class AircraftJetController(ControllerBase):
         self._zoh: dict[float, tuple[list[list[float]], list[list[float]], FloatArray, FloatArray]] = {}
         self._use_veta = p.v_eta and p.compensation != "none"
         super().__init__(n_inputs=3)
+
+    # -- tunable gains ---------------------------------------------------------------------
+    def _set_param(self, name: str, v: float) -> None:
+        self.params = dataclasses.replace(self.params, **{name: v})
+
+    def _tunable_gains(self) -> list[Tunable]:
+        out: list[Tunable] = []
+        if self._use_veta:
+            out.append(Tunable("epsilon", "eps [deg] of v_eta (6.47), the floor of eps_i(t) = max(eps, beta^T Omega), "
+                               ">= 0", lambda: self.params.epsilon, lambda v, dt: self._set_param("epsilon", v)))
+            out.append(Tunable("rho", "rho of v_eta (6.47) [unit of s = c e^T P B_i], > 0", lambda: self.params.rho,
+                               lambda v, dt: self._set_param("rho", v), 0.0, strict=True))
+        if self.params.adapt:
+            for i, c in sorted(self.compensators.items()):
+                nm = INPUT_NAMES[i]
+                for key, a, law in (("gamma_N", c.n_hat, "(6.29) of N_hat"), ("gamma_s", c.ni_hat, "(6.30) of NI_hat")):
+                    if a.uniform_gamma is not None:
+                        out.append(Tunable(f"{nm}.{key}", f"adaptation gain Gamma = gamma I of {law} on {nm}, >= 0; "
+                                           "0 freezes it", lambda a=a: float(a.gamma[0]),
+                                           lambda v, dt, a=a: a.set_gamma(v)))
+        return out
 
     # -- state -----------------------------------------------------------------------------
     def reset_state(self) -> None:

@@ -1,16 +1,68 @@
-"""Common controller behaviour: hold the last command on non-finite input, count events."""
+"""Common controller behaviour: hold the last command on non-finite input, count events, and
+change tunable gains between updates (:meth:`ControllerBase.set_tunable`)."""
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["ControllerBase", "ThrottledLogger"]
+__all__ = ["ControllerBase", "ThrottledLogger", "Tunable", "gain_value"]
+
+
+def gain_value(name: str, value: object, minimum: float = 0.0, *, strict: bool = False) -> float:
+    """``value`` as a float gain, checked: a real number (not a bool), finite, ``>= minimum``
+    (``> minimum`` when ``strict``).
+
+    Raises
+    ------
+    ValueError
+        Naming ``name`` and what is wrong with ``value``.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name}: expected a number, got {type(value).__name__} {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ValueError(f"{name}: must be finite, got {v}")
+    if v < minimum or (strict and v == minimum):
+        raise ValueError(f"{name}: must be {'>' if strict else '>='} {minimum:g}, got {v:g}")
+    return v
+
+
+@dataclasses.dataclass(frozen=True)
+class Tunable:
+    """One gain of a controller that may change between two updates.
+
+    Parameters
+    ----------
+    name : str
+        Dotted name, e.g. ``"f_hat.gamma"`` (``[A-Za-z_][A-Za-z0-9_.]*``).
+    description : str
+        What it is, its unit and its admitted range (for parameter descriptions).
+    get : callable ``() -> float``
+        Current value.
+    set : callable ``(value, dt) -> None``
+        Apply an already range-checked value; ``dt`` is the control period [s] or None. Raises
+        ``ValueError`` for a value that is in range but inadmissible together with other gains
+        or the period (e.g. an unstable leakage step ``dt gamma sigma >= 1``).
+    minimum : float
+        Lower limit of the value.
+    strict : bool
+        ``True``: the value must be ``> minimum``; ``False``: ``>= minimum``.
+    """
+
+    name: str
+    description: str
+    get: Callable[[], float]
+    set: Callable[[float, float | None], None]
+    minimum: float = 0.0
+    strict: bool = False
 
 
 class ThrottledLogger:
@@ -41,6 +93,11 @@ class ControllerBase:
     last one is held and the event counted in ``diagnostics()["rejected_inputs"]``. A computed
     command that is not finite is likewise replaced by the last one and counted in
     ``"nonfinite_commands"``, so a command is never NaN or inf.
+
+    Tunable gains: :meth:`tunables` lists the gains that may change while the controller runs
+    (subclasses declare them in :meth:`_tunable_gains`) and :meth:`set_tunable` changes one. A
+    change takes effect at the next :meth:`update` and touches nothing else (estimates, integral
+    states and counters keep their values; :meth:`reset` does not restore gains).
     """
 
     n_inputs: int
@@ -80,3 +137,59 @@ class ControllerBase:
 
     def diagnostics(self) -> dict[str, int]:
         return dict(self.counters)
+
+    # -- tunable gains -------------------------------------------------------------------------
+    def _tunable_gains(self) -> list[Tunable]:
+        """The gains that may change at run time (override; default: none)."""
+        return []
+
+    def _tunable_table(self) -> dict[str, Tunable]:
+        table = self.__dict__.get("_tunable_cache")
+        if table is None:  # the set is fixed by the structure, which never changes after construction
+            table = self.__dict__["_tunable_cache"] = {g.name: g for g in self._tunable_gains()}
+        return table
+
+    def tunables(self) -> dict[str, float]:
+        """Current values of the gains that may change at run time, by name."""
+        return {n: g.get() for n, g in self._tunable_table().items()}
+
+    def tunable_descriptions(self) -> dict[str, str]:
+        """Description (meaning, unit, admitted range) of every tunable gain, by name."""
+        return {n: g.description for n, g in self._tunable_table().items()}
+
+    def set_tunable(self, name: str, value: float, *, dt: float | None = None) -> float:
+        """Change one tunable gain; it takes effect at the next :meth:`update`.
+
+        Parameters
+        ----------
+        name : str
+            One of :meth:`tunables`.
+        value : float
+            New value (an int is accepted; a bool or a non-number is not).
+        dt : float, optional
+            The control period [s] the controller runs at. When given, values that make a
+            discrete update unstable at this period are refused too.
+
+        Returns
+        -------
+        float
+            The value now in effect.
+
+        Raises
+        ------
+        ValueError
+            Unknown name, or a value that is not a finite number in the gain's range (the
+            message starts with the gain's name). The controller is then unchanged.
+        """
+        table = self._tunable_table()
+        g = table.get(name)
+        if g is None:
+            raise ValueError(f"{name}: not a tunable gain of {type(self).__name__}; tunable: {sorted(table)}")
+        v = gain_value(name, value, g.minimum, strict=g.strict)
+        if v != g.get():
+            try:
+                g.set(v, dt)
+            except ValueError as exc:  # name the tunable, not the setter's own argument
+                head, sep, tail = str(exc).partition(": ")
+                raise ValueError(f"{name}: {tail if sep and head.isidentifier() else exc}") from None
+        return v

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..adaptation import AdaptiveSpline
-from .base import ControllerBase
+from .base import ControllerBase, Tunable
 
 FloatArray = NDArray[np.float64]
 
@@ -45,6 +45,12 @@ class ScalarTrackingController(ControllerBase):
         ``g_hat >= g_min`` everywhere).
     adapt : bool
         Run the update laws (``False`` freezes the estimates: the ``*_frozen`` twins).
+
+    Notes
+    -----
+    Tunable gains (:meth:`~.base.ControllerBase.set_tunable`): ``lam`` (``> 0``) and, with
+    ``adapt``, ``f_hat.gamma`` / ``g_hat.gamma`` (``>= 0``; 0 freezes that estimate) of each
+    adaptive estimate with a uniform ``Gamma``.
     """
 
     def __init__(self, lam: float, f_hat: Approx = 0.0, g_hat: Approx = 1.0, *, adapt: bool = True) -> None:
@@ -63,6 +69,21 @@ class ScalarTrackingController(ControllerBase):
         self._last_f = 0.0
         self._last_g = 1.0
         super().__init__(n_inputs=1)
+
+    def _tunable_gains(self) -> list[Tunable]:
+        def set_lam(v: float, dt: float | None) -> None:
+            self.lam = v
+
+        out = [Tunable("lam", "error gain lambda [1/s] of u = (-lambda e - f_hat + yd_dot) / g_hat, > 0",
+                       lambda: self.lam, set_lam, 0.0, strict=True)]
+        if self.adapt:
+            for nm, a in (("f_hat", self.f_hat), ("g_hat", self.g_hat)):
+                if isinstance(a, AdaptiveSpline) and a.uniform_gamma is not None:
+                    out.append(Tunable(
+                        f"{nm}.gamma", f"adaptation gain Gamma = gamma I of {nm} (gradient law), >= 0; "
+                        "0 freezes the estimate",
+                        lambda a=a: float(a.gamma[0]), lambda v, dt, a=a: a.set_gamma(v)))
+        return out
 
     def reset_state(self) -> None:
         for a in (self.f_hat, self.g_hat):

@@ -56,7 +56,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..adaptation import AdaptiveBound, AdaptiveSpline
-from .base import ControllerBase
+from .base import ControllerBase, Tunable
 from .slosh_bank import SplineBank
 
 FloatArray = NDArray[np.float64]
@@ -207,6 +207,15 @@ class SlidingSplineController(ControllerBase):
     adapt : bool
         Run the laws (``False``: the estimates stay at their initial values, the ``*_frozen``
         twins; the integral of ``e`` still runs).
+
+    Notes
+    -----
+    Tunable gains (:meth:`~.base.ControllerBase.set_tunable`), per channel ``<c>``:
+    ``<c>.k`` (``> 0``), ``<c>.lam`` (relative degree 2, ``> 0``), ``<c>.c_int`` (``>= 0``);
+    with ``adapt``, for each adaptive estimate ``<c>.f_hat.gamma`` / ``<c>.g_hat_<j>.gamma``
+    (``>= 0``, 0 freezes it) and ``.sigma`` (``>= 0``), and for an adaptive bound
+    ``<c>.bound.gamma`` and ``<c>.bound.sigma``. With the period ``dt`` given, a leakage step
+    ``dt gamma sigma >= 1`` is refused.
     """
 
     def __init__(
@@ -391,6 +400,58 @@ class SlidingSplineController(ControllerBase):
                 "g_hat: the projection box admits |g_hat| -> 0 (guaranteed sigma_min %.3g < g_floor %g); "
                 "commands will be bounded by the damped allocation and each such sample counted",
                 bound, self.g_floor)
+
+    # ------------------------------------------------------------------ tunable gains
+    def _set_channel(self, i: int, **changes: float) -> None:
+        """Replace channel ``i`` by a copy with ``changes`` (validated by :class:`SlidingChannel`)."""
+        chans = list(self.channels)
+        chans[i] = dataclasses.replace(chans[i], **changes)
+        self.channels = tuple(chans)
+
+    def _tunable_gains(self) -> list[Tunable]:
+        out: list[Tunable] = []
+        for i, ch in enumerate(self.channels):
+            c = ch.name
+            out.append(Tunable(f"{c}.k", f"gain k [1/s] on the sliding variable s of channel {c}, > 0",
+                               lambda i=i: self.channels[i].k, lambda v, dt, i=i: self._set_channel(i, k=v),
+                               0.0, strict=True))
+            if ch.relative_degree == 2:
+                out.append(Tunable(f"{c}.lam", f"lambda [1/s] of s = e' + lambda e + c int(e) of channel {c}, > 0",
+                                   lambda i=i: self.channels[i].lam, lambda v, dt, i=i: self._set_channel(i, lam=v),
+                                   0.0, strict=True))
+            unit = "1/s" if ch.relative_degree == 1 else "1/s^2"
+            out.append(Tunable(f"{c}.c_int", f"integral coefficient c [{unit}] in s of channel {c}, >= 0",
+                               lambda i=i: self.channels[i].c_int,
+                               lambda v, dt, i=i: self._set_channel(i, c_int=v)))
+            if not self.adapt:
+                continue
+            members = [("f_hat", self._fm[i])] + [(f"g_hat_{j}", m) for j, m in enumerate(self._gm[i])]
+            for nm, m in members:
+                if m < 0 or self.bank.gamma(m) is None:
+                    continue
+                out.append(Tunable(
+                    f"{c}.{nm}.gamma", f"adaptation gain gamma of {nm} of channel {c}, >= 0; 0 freezes the estimate",
+                    lambda m=m: self.bank.gamma(m), lambda v, dt, m=m: self.bank.set_gamma(m, v, dt)))
+                out.append(Tunable(
+                    f"{c}.{nm}.sigma", f"sigma-modification leakage of {nm} of channel {c}, >= 0",
+                    lambda m=m: self.bank.sigma(m), lambda v, dt, m=m: self.bank.set_sigma(m, v, dt)))
+            b = self.bounds[i]
+            if b is not None:
+                out.append(Tunable(
+                    f"{c}.bound.gamma", f"adaptation gain of the bound eta_hat of channel {c}, >= 0; 0 freezes it",
+                    lambda b=b: b.gamma, lambda v, dt, b=b: self._set_bound(b, "gamma", v, dt)))
+                out.append(Tunable(
+                    f"{c}.bound.sigma", f"sigma-modification leakage of the bound eta_hat of channel {c}, >= 0",
+                    lambda b=b: b.sigma, lambda v, dt, b=b: self._set_bound(b, "sigma", v, dt)))
+        return out
+
+    @staticmethod
+    def _set_bound(b: AdaptiveBound, which: str, v: float, dt: float | None) -> None:
+        gamma, sigma = (v, b.sigma) if which == "gamma" else (b.gamma, v)
+        if dt is not None and dt * gamma * sigma >= 1.0:
+            raise ValueError(f"{which}: dt * gamma * sigma = {dt * gamma * sigma:g} >= 1 makes the bound's "
+                             f"leakage step unstable (dt = {dt:g})")
+        setattr(b, which, v)
 
     def reset_state(self) -> None:
         self.bank.reset()

@@ -12,9 +12,13 @@ one explicit-Euler step of ``theta' = Gamma (phi s - sigma (theta - theta^0))`` 
 clipping of the active components onto ``[lower, upper]``; with ``sigma > 0`` the estimate is
 stored as ``theta = theta^0 + c w`` with a scalar ``c`` (the leakage multiplies ``c``), so a step
 costs O(nnz). Tests check the bank against ``AdaptiveSpline`` sample by sample.
+
+Gains may change between samples (:meth:`SplineBank.set_gamma`, :meth:`SplineBank.set_sigma`):
+``gamma = 0`` freezes a member exactly, as in ``AdaptiveSpline``.
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from operator import mul
 
@@ -36,7 +40,7 @@ class _Member:
     """State of one approximator (Python lists; ``theta = anchor + c * w`` when leaky)."""
 
     __slots__ = ("src", "group", "leaky", "w", "anchor", "lo", "hi", "gam", "g0", "sigma", "c", "theta0",
-                 "a0", "lo0", "hi0")
+                 "a0", "lo0", "hi0", "frozen")
 
     def __init__(self, src: AdaptiveSpline, group: int) -> None:
         self.src = src
@@ -47,6 +51,7 @@ class _Member:
         self.hi = src.upper.tolist()
         self.gam = src.gamma.tolist()
         self.g0 = float(src.gamma[0]) if np.all(src.gamma == src.gamma[0]) else 0.0
+        self.frozen = not np.any(src.gamma)
         self.anchor = src.anchor.tolist()
         src.reset()
         self.theta0 = src.theta.tolist()
@@ -54,9 +59,18 @@ class _Member:
         self.a0 = self.anchor[0] if all(v == self.anchor[0] for v in self.anchor) else None
         uni = all(v == self.lo[0] for v in self.lo) and all(v == self.hi[0] for v in self.hi)
         self.lo0, self.hi0 = (self.lo[0], self.hi[0]) if uni else (None, None)
-        if self.leaky and not self.g0:
+        if self.leaky and not self.g0 and not self.frozen:
             raise ValueError("gamma: sigma-modification in the bank needs a uniform gamma per approximator")
         self.reset()
+
+    def set_representation(self, leaky: bool) -> None:
+        """Switch between ``theta = w`` and ``theta = anchor + c w`` keeping ``theta``."""
+        if leaky == self.leaky:
+            return
+        theta = self.theta()
+        self.leaky = leaky
+        self.c = 1.0
+        self.w = (theta - np.array(self.anchor)).tolist() if leaky else theta.tolist()
 
     def reset(self) -> None:
         self.c = 1.0
@@ -193,6 +207,8 @@ class SplineBank:
         skipped = 0
         lim = 1e300
         for m, sig in zip(self._m, signals):
+            if m.frozen:  # gamma = 0: theta_dot = 0
+                continue
             idx, phi = reg[m.group]
             w, lo, hi = m.w, m.lo, m.hi
             if not -lim < dt * sig * (m.g0 or max(m.gam)) < lim:
@@ -243,6 +259,63 @@ class SplineBank:
             raise ValueError(f"theta: expected shape ({len(m.w)},), got {th.shape}")
         m.c = 1.0
         m.w = (th - np.array(m.anchor)).tolist() if m.leaky else th.tolist()
+
+    def gamma(self, j: int) -> float | None:
+        """Uniform adaptation gain of member ``j`` (None if its ``Gamma`` is not uniform)."""
+        m = self._m[j]
+        return m.gam[0] if all(g == m.gam[0] for g in m.gam) else None
+
+    def sigma(self, j: int) -> float:
+        """sigma-modification leakage of member ``j``."""
+        return self._m[j].sigma
+
+    def set_gamma(self, j: int, gamma: float, dt: float | None = None) -> None:
+        """Uniform adaptation gain ``Gamma = gamma I`` of member ``j`` from the next :meth:`adapt`.
+
+        ``gamma >= 0`` (0 freezes the member); the template ``member(j)`` is updated too.
+
+        Raises
+        ------
+        ValueError
+            If ``gamma`` is not finite or negative, or if ``dt`` is given and the leakage step
+            would be unstable (``dt gamma sigma >= 1``). Nothing is changed then.
+        """
+        m = self._m[j]
+        v = float(gamma)
+        if not math.isfinite(v) or v < 0:
+            raise ValueError(f"gamma: adaptation gain must be finite and >= 0, got {gamma}")
+        if dt is not None and dt * v * m.sigma >= 1.0:
+            raise ValueError(f"gamma: dt * gamma * sigma = {dt * v * m.sigma:g} >= 1 makes the leakage step "
+                             f"unstable (dt = {dt:g}, sigma = {m.sigma:g})")
+        m.src.set_gamma(v)
+        m.gam = [v] * len(m.gam)
+        m.g0 = v
+        m.frozen = v == 0.0
+
+    def set_sigma(self, j: int, sigma: float, dt: float | None = None) -> None:
+        """sigma-modification leakage of member ``j`` from the next :meth:`adapt` (``>= 0``).
+
+        The estimate is unchanged; the template ``member(j)`` is updated too.
+
+        Raises
+        ------
+        ValueError
+            If ``sigma`` is not finite or negative, if ``sigma > 0`` for a member whose ``Gamma``
+            is not uniform, or if ``dt`` is given and ``dt gamma sigma >= 1``. Nothing is changed
+            then.
+        """
+        m = self._m[j]
+        v = float(sigma)
+        if not math.isfinite(v) or v < 0:
+            raise ValueError(f"sigma: leakage must be finite and >= 0, got {sigma}")
+        if v > 0.0 and not m.g0 and not m.frozen:
+            raise ValueError("sigma: sigma-modification in the bank needs a uniform gamma per approximator")
+        if dt is not None and dt * m.g0 * v >= 1.0:
+            raise ValueError(f"sigma: dt * gamma * sigma = {dt * m.g0 * v:g} >= 1 makes the leakage step "
+                             f"unstable (dt = {dt:g}, gamma = {m.g0:g})")
+        m.src.set_sigma(v)
+        m.set_representation(v > 0.0)
+        m.sigma = v
 
     def member(self, j: int) -> AdaptiveSpline:
         """The template :class:`AdaptiveSpline` of member ``j`` (basis, gains, box)."""

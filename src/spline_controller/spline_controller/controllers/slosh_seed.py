@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..adaptation import AdaptiveSpline
-from .base import ControllerBase
+from .base import ControllerBase, Tunable
 from .slosh import Approx, Feature
 
 FloatArray = NDArray[np.float64]
@@ -61,6 +61,12 @@ class SeedSISOController(ControllerBase):
         Command limit [N] (> 0).
     adapt : bool
         Run the laws.
+
+    Notes
+    -----
+    Tunable gains (:meth:`~.base.ControllerBase.set_tunable`): ``lam_1`` .. ``lam_4``
+    (``> 0``), ``kappa`` (``>= 0``) and, with ``adapt``, ``<f2|f3|g2|g3>.gamma`` (``>= 0``) of
+    each adaptive estimate with a uniform ``Gamma``.
     """
 
     def __init__(
@@ -100,6 +106,26 @@ class SeedSISOController(ControllerBase):
         self._D = 0.0
         self._z = [0.0] * 4
         super().__init__(n_inputs=1)
+
+    def _tunable_gains(self) -> list[Tunable]:
+        def set_lam(i: int, v: float) -> None:
+            lam = list(self.lam)
+            lam[i] = v
+            self.lam = lam
+
+        def set_kappa(v: float, dt: float | None) -> None:
+            self.kappa = v
+
+        out = [Tunable(f"lam_{i + 1}", f"lambda_{i + 1} [1/s] of the seed's (5.45), > 0", lambda i=i: self.lam[i],
+                       lambda v, dt, i=i: set_lam(i, v), 0.0, strict=True) for i in range(4)]
+        out.append(Tunable("kappa", "normalisation kappa of the laws (5.48)/(5.49), >= 0", lambda: self.kappa,
+                           set_kappa))
+        if self.adapt:
+            for nm, a in zip(("f2", "f3", "g2", "g3"), self.est):
+                if isinstance(a, AdaptiveSpline) and a.uniform_gamma is not None:
+                    out.append(Tunable(f"{nm}.gamma", f"adaptation gain Gamma = gamma I of {nm}, >= 0; 0 freezes it",
+                                       lambda a=a: float(a.gamma[0]), lambda v, dt, a=a: a.set_gamma(v)))
+        return out
 
     def reset_state(self) -> None:
         for a in self.est:

@@ -4,6 +4,16 @@ Subscribes ``/plant/state`` and ``/reference``, computes the command for sample 
 holds both ``x_k`` and ``r(t_k)`` (:class:`spline_controller.sync.SampleSync`), and publishes it on
 ``/controller/command`` tagged with the same ``t_k``. Malformed, wrong-length or non-finite
 messages are rejected, counted and logged (throttled); the loop goes on.
+
+Live gains: every tunable gain of the controller (``controller.tunables()``, e.g. ``lam`` and
+``f_hat.gamma``) is a parameter ``gain.<name>`` that is not read-only, declared with the
+scenario's value. An on-set-parameters callback validates each new value (number, finite, in
+range) and applies it from the next update, or rejects it with a reason; a bad value given at
+start-up (``-p gain.lam:=-1.0``) fails start-up naming the parameter. Each accepted change is
+logged once and published at once in the node's diagnostics, whose ``gain.<name>`` entries
+always carry the values in effect (that status is stamped with the sample from which the new
+value applies; ``gain_changes`` counts the accepted changes). Everything else (scenario, mode,
+...) is read-only.
 """
 from __future__ import annotations
 
@@ -15,11 +25,15 @@ import numpy as np
 
 from spline_msgs_py import runtime, topics
 from spline_plant.nodes.common import (
-    DiagnosticsPublisher, ReadyReporter, Rejections, declare_run_parameters, encode_cdr, layouts_for, writer_qos,
+    DiagnosticsPublisher, ReadyReporter, Rejections, declare_run_parameters, encode_cdr, layouts_for, reader_qos,
+    writer_qos,
 )
 
 from ..builders import build_controller, build_reference
 from ..sync import SampleSync
+
+#: Prefix of the live-gain parameters (``gain.<tunable name>``).
+GAIN_PREFIX = "gain."
 
 
 class ControllerNode(runtime.Node):
@@ -35,23 +49,26 @@ class ControllerNode(runtime.Node):
         self.n_out, self.order = plant.n_outputs, order
         self.n_x = plant.n_states
         self._warm_up(plant)
+        self.published = 0
+        self.gain_changes = 0
+        self._declare_gains()
         self.sync = SampleSync()
         self.rejects = Rejections(self)
-        self.published = 0
         self.resent = 0
         self.cmd_pub = self.create_publisher(topics.CONTROLLER_COMMAND.msg_type, topics.CONTROLLER_COMMAND.name,
                                              writer_qos(topics.CONTROLLER_COMMAND))
-        self.diag = DiagnosticsPublisher(self, topics.CONTROLLER_DIAGNOSTICS)
+        self.diag = DiagnosticsPublisher(self, scn.name)
         # raw: CDR bytes straight into convert.decode (no IDL deserialization on the hot path)
         self.create_subscription(topics.PLANT_STATE.msg_type, topics.PLANT_STATE.name, self.on_state,
-                                 topics.PLANT_STATE.qos, raw=True)
+                                 reader_qos(topics.PLANT_STATE, self.cfg.mode), raw=True)
         self.ref_sub = self.create_subscription(topics.REFERENCE.msg_type, topics.REFERENCE.name, self.on_reference,
-                                                topics.REFERENCE.qos, raw=True)
+                                                reader_qos(topics.REFERENCE, self.cfg.mode), raw=True)
         self.create_timer(1.0, self.publish_diagnostics)
         need_cmd = int(self.declare_parameter("ready_command_subscribers", 0,
-                                              "report READY once /controller/command has this many subscribers").value)
+                                              "report READY once /controller/command has this many subscribers",
+                                              read_only=True).value)
         need_ref = int(self.declare_parameter("ready_reference_publishers", 0,
-                                              "... and /reference this many publishers").value)
+                                              "... and /reference this many publishers", read_only=True).value)
         self.ready = ReadyReporter(self, lambda: self.cmd_pub.get_subscription_count() >= need_cmd
                                    and self.ref_sub.get_publisher_count() >= need_ref)
         self._last_t = None
@@ -63,6 +80,44 @@ class ControllerNode(runtime.Node):
         r = np.zeros((self.n_out, self.order + 1))
         self.controller.update(0.0, self.dt, np.asarray(plant.default_x0(), float), r)
         self.controller.reset()
+
+    # -- live gains ----------------------------------------------------------------------------
+    def _declare_gains(self) -> None:
+        """``gain.<name>`` for every tunable gain, default the scenario's value. The callback is
+        registered first, so a start-up override is vetted (and applied) like a later change."""
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        descriptions = self.controller.tunable_descriptions()
+        for name, value in self.controller.tunables().items():
+            self.declare_parameter(GAIN_PREFIX + name, value, f"{descriptions[name]} (live: applies from the next "
+                                   "update)")
+
+    def _on_set_parameters(self, params: list) -> runtime.SetParametersResult:
+        """Validate and apply ``gain.*`` values, all or none (other parameters are not vetted here)."""
+        gains = [(p.name[len(GAIN_PREFIX):], p.value) for p in params if p.name.startswith(GAIN_PREFIX)]
+        if not gains:
+            return runtime.SetParametersResult(successful=True)
+        before = self.controller.tunables()
+        applied: list[tuple[str, float, float]] = []
+        try:
+            for name, value in gains:
+                if name not in before:
+                    raise ValueError(f"{name}: not a tunable gain of this controller")
+                old = self.controller.tunables()[name]
+                applied.append((name, old, self.controller.set_tunable(name, value, dt=self.dt)))
+        except ValueError as exc:
+            for name, old, _ in reversed(applied):  # back through states that were accepted on the way
+                self.controller.set_tunable(name, old, dt=self.dt)
+            return runtime.SetParametersResult(successful=False, reason=f"{GAIN_PREFIX}{exc}")
+        changed = [(n, old, new) for n, old, new in applied if new != old]
+        if changed:
+            k = self.published
+            for name, old, new in changed:
+                self.get_logger().info(f"{GAIN_PREFIX}{name}: {old!r} -> {new!r} from sample {k} "
+                                       f"(t = {k * self.dt:.9g} s)")
+            self.gain_changes += len(changed)
+            if hasattr(self, "diag"):  # after start-up: the change into the recording at once
+                self.publish_diagnostics()
+        return runtime.SetParametersResult(successful=True)
 
     def on_state(self, msg) -> None:
         if self._cpu0 is None:
@@ -98,6 +153,8 @@ class ControllerNode(runtime.Node):
         diag = getattr(self.controller, "diagnostics", None)
         if diag is not None:
             c.update({f"controller_{k}": v for k, v in diag().items()})
+        c["gain_changes"] = self.gain_changes
+        c.update({f"{GAIN_PREFIX}{k}": v for k, v in self.controller.tunables().items()})
         return c
 
     def publish_diagnostics(self) -> None:
@@ -107,7 +164,7 @@ class ControllerNode(runtime.Node):
         try:
             if not hasattr(self, "diag"):  # start-up failed half-way: nothing to report
                 return
-            self.publish_diagnostics()
+            self.diag.publish_final(self.published * self.dt, self.counters())
             cpu = time.process_time()
             print(json.dumps({"controller_done": {"cpu_s": cpu, "cpu_s_run": cpu - (self._cpu0 or 0.0)}}), flush=True)
         finally:

@@ -13,7 +13,8 @@ import time
 
 from spline_msgs_py import runtime, topics
 from spline_plant.nodes.common import (
-    DiagnosticsPublisher, ReadyReporter, Rejections, declare_run_parameters, encode_cdr, layouts_for, writer_qos,
+    DiagnosticsPublisher, ReadyReporter, Rejections, declare_run_parameters, encode_cdr, layouts_for, reader_qos,
+    writer_qos,
 )
 
 from ..builders import build_reference
@@ -31,9 +32,9 @@ class ReferenceNode(runtime.Node):
         self.last_k = -1
         self.published = 0
         self.pub = self.create_publisher(topics.REFERENCE.msg_type, topics.REFERENCE.name, writer_qos(topics.REFERENCE))
-        self.diag = DiagnosticsPublisher(self, topics.REFERENCE_DIAGNOSTICS)
+        self.diag = DiagnosticsPublisher(self, scn.name)
         self.create_subscription(topics.PLANT_STATE.msg_type, topics.PLANT_STATE.name, self.on_state,
-                                 topics.PLANT_STATE.qos, raw=True)  # CDR bytes into convert.decode
+                                 reader_qos(topics.PLANT_STATE, self.cfg.mode), raw=True)  # CDR bytes into convert.decode
         self._cpu0: float | None = None  # CPU time at the first state (run CPU without start-up)
         self.create_timer(1.0, self.publish_diagnostics)
         need = int(self.declare_parameter("ready_subscribers", 0,
@@ -58,16 +59,19 @@ class ReferenceNode(runtime.Node):
         if k + 1 > self.last_k:
             self.send(k + 1)
 
-    def publish_diagnostics(self) -> None:
+    def counters(self) -> dict[str, float]:
         c = {"references_published": self.published, "rejected_total": self.rejects.total}
         c.update(self.rejects.counts)
-        self.diag.publish(max(self.last_k, 0) * self.dt, c)
+        return c
+
+    def publish_diagnostics(self) -> None:
+        self.diag.publish(max(self.last_k, 0) * self.dt, self.counters())
 
     def destroy_node(self) -> None:
         try:
             if not hasattr(self, "diag"):  # start-up failed half-way: nothing to report
                 return
-            self.publish_diagnostics()
+            self.diag.publish_final(max(self.last_k, 0) * self.dt, self.counters())
             cpu = time.process_time()
             print(json.dumps({"reference_done": {"cpu_s": cpu, "cpu_s_run": cpu - (self._cpu0 or 0.0)}}), flush=True)
         finally:

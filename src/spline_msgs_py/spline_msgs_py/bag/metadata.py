@@ -1,19 +1,33 @@
 """rosbag2 ``metadata.yaml`` (versions 5, 8 and 9) and the run-metadata records in MCAP files.
 
+Versions
+--------
+9 is what rosbag2 Jazzy writes; 5 what Humble writes (Humble's ``ros2 bag`` reads no newer
+QoS form); 8 is the last layout before Jazzy's (QoS still a YAML string with integer enums,
+with ``ros_distro``), which Iron's reader also reads (Iron itself writes 7).
+
 What goes where
 ---------------
 ``metadata.yaml``
-    rosbag2's ``rosbag2_bagfile_information``: topics with counts and QoS, files with their
-    start/duration/count, bag start/duration/count; from version 6 on ``custom_data``
-    (string to string) and from version 8 on ``ros_distro``.
+    rosbag2's ``rosbag2_bagfile_information``, keys in the order of rosbag2's encoder
+    (``rosbag2_storage/yaml.hpp``): ``version, storage_identifier, duration, starting_time,
+    message_count, topics_with_message_count, compression_format, compression_mode,
+    relative_file_paths, files``, then ``custom_data`` (string to string, ``~`` when empty)
+    from version 6 and ``ros_distro`` from version 8.  Topics carry ``type_description_hash``
+    from version 7; ``offered_qos_profiles`` is a YAML list with enum names from version 9
+    and a YAML string with integer enums before.
+MCAP metadata record ``rosbag2``
+    Version 9: key ``serialized_metadata`` only, the ``BagMetadata`` mapping as YAML (the
+    inner mapping of ``metadata.yaml``, without the ``rosbag2_bagfile_information`` key), as
+    rosbag2 Jazzy's MCAP plugin writes it (``update_metadata``) when a file is opened and
+    again when it is closed; readers take the last one.  Versions 5 and 8: key
+    ``ROS_DISTRO`` only, as Humble's and Iron's plugin write it.
 MCAP metadata record ``spline_stack.run`` (in every split file)
     The run metadata passed to :class:`~spline_msgs_py.bag.BagWriter`, each value JSON-encoded,
     so it survives a crash and round-trips exactly (lists, numbers, nested mappings).
 MCAP metadata record ``spline_stack.bag`` (in every split file)
     The writer's settings needed to rebuild ``metadata.yaml``: ``rosbag2_version``,
     ``ros_distro``, ``file_index``, ``writer``.
-MCAP metadata record ``rosbag2`` with ``ROS_DISTRO``
-    As rosbag2's MCAP plugin writes it when it opens a file.
 """
 
 from __future__ import annotations
@@ -33,6 +47,8 @@ from .qos import QosProfile, dump_qos, parse_qos
 __all__ = [
     "BAG_RECORD",
     "ROSBAG2_RECORD",
+    "ROS_DISTRO_KEY",
+    "SERIALIZED_METADATA_KEY",
     "RUN_RECORD",
     "SUPPORTED_VERSIONS",
     "FileEntry",
@@ -45,21 +61,27 @@ __all__ = [
     "encode_run_metadata",
     "info_of",
     "load_metadata",
+    "parse_serialized_metadata",
     "parse_yaml",
+    "rosbag2_record",
+    "serialize_metadata",
     "topics_from_metadata",
     "write_metadata",
 ]
 
-#: rosbag2 metadata versions this package writes: 5 (Humble), 8 (Iron), 9 (Jazzy and later).
+#: rosbag2 metadata versions this package writes: 5 (Humble), 8 (pre-Jazzy), 9 (Jazzy and later).
 SUPPORTED_VERSIONS = (5, 8, 9)
 RUN_RECORD = "spline_stack.run"
 BAG_RECORD = "spline_stack.bag"
+#: Name of rosbag2's MCAP metadata record and its keys (Jazzy; Humble and Iron).
 ROSBAG2_RECORD = "rosbag2"
+SERIALIZED_METADATA_KEY = "serialized_metadata"
+ROS_DISTRO_KEY = "ROS_DISTRO"
 _TOP_KEY = "rosbag2_bagfile_information"
 
 
 def default_ros_distro(version: int) -> str:
-    """ROS distribution whose rosbag2 writes metadata ``version`` (recorded in the bag)."""
+    """ROS distribution recorded for metadata ``version`` when none is given (5: humble, 8: iron)."""
     return {5: "humble", 8: "iron"}.get(version, "jazzy")
 
 
@@ -157,15 +179,58 @@ def build_metadata(
     return {_TOP_KEY: info}
 
 
-_Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml: ~10x faster
+class _Dumper(getattr(yaml, "CSafeDumper", yaml.SafeDumper)):  # type: ignore[misc] # libyaml: ~10x faster
+    """Safe dumper writing null as ``~``, as yaml-cpp (rosbag2) does."""
+
+
+_Dumper.add_representer(type(None), lambda dumper, _: dumper.represent_scalar("tag:yaml.org,2002:null", "~"))
 _Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def _dump(data: Any) -> str:
+    return yaml.dump(data, Dumper=_Dumper, sort_keys=False, default_flow_style=False, width=10**6)
 
 
 def dump_metadata(document: Mapping[str, Any]) -> str:
     """YAML text of a ``metadata.yaml`` document, keys in rosbag2's order."""
-    return yaml.dump(
-        dict(document), Dumper=_Dumper, sort_keys=False, default_flow_style=False, width=10**6
-    )
+    return _dump(dict(document))
+
+
+def serialize_metadata(document: Mapping[str, Any]) -> str:
+    """``serialized_metadata`` of the MCAP ``rosbag2`` record: the ``BagMetadata`` mapping as YAML.
+
+    As rosbag2 Jazzy's ``MCAPStorage::update_metadata`` (``YAML::Dump`` of the encoded
+    ``BagMetadata``): the mapping under ``rosbag2_bagfile_information``, without that key.
+    """
+    return _dump(dict(info_of(document)))
+
+
+def parse_serialized_metadata(text: str) -> dict[str, Any]:
+    """Inverse of :func:`serialize_metadata`: the ``BagMetadata`` mapping.
+
+    Raises
+    ------
+    BagFormatError
+        The text is not YAML or not a mapping with an integer ``version``.
+    """
+    try:
+        info = parse_yaml(text)
+    except yaml.YAMLError as exc:
+        raise BagFormatError(f"{SERIALIZED_METADATA_KEY}: not valid YAML: {exc}") from None
+    if not isinstance(info, dict) or not isinstance(info.get("version"), int):
+        raise BagFormatError(f"{SERIALIZED_METADATA_KEY}: not a rosbag2 BagMetadata mapping")
+    return info
+
+
+def rosbag2_record(document: Mapping[str, Any], ros_distro: str) -> dict[str, str]:
+    """The MCAP ``rosbag2`` record that rosbag2 of the document's version writes.
+
+    Version 9: ``{"serialized_metadata": <YAML>}`` (Jazzy; the distro is inside); older:
+    ``{"ROS_DISTRO": ros_distro}`` (Humble, Iron).
+    """
+    if info_of(document)["version"] >= 9:
+        return {SERIALIZED_METADATA_KEY: serialize_metadata(document)}
+    return {ROS_DISTRO_KEY: ros_distro}
 
 
 def parse_yaml(text: str) -> Any:

@@ -7,8 +7,8 @@ The text has rosbag2's layout (``docs/message_definition_encoding.md`` of rosbag
 definition first, then every dependency after a line of 80 ``=`` and a line
 ``MSG: pkg/Type``. rosbags' generator drops comments and blank lines, which the format allows.
 
-The msg-types engineer may reuse this or replace it with texts generated from the project's
-own message definitions (``spline_msgs_py.msg``).
+For the project's own types, :func:`type_description_hash` uses the hashes of
+``spline_msgs_py.msg`` (computed from the project's ``.msg`` texts).
 """
 
 from __future__ import annotations
@@ -78,13 +78,30 @@ def split_schema(type_name: str, schema_text: str) -> dict[str, str]:
     return parts
 
 
+def _project_type_hash(type_name: str, schema_text: str) -> str | None:
+    """:func:`spline_msgs_py.msg.type_hash` if ``schema_text`` is the project's own schema of the type."""
+    try:
+        from spline_msgs_py import msg
+
+        if msg.schema_text(type_name) == schema_text:
+            return str(msg.type_hash(type_name))
+    except Exception:  # noqa: BLE001 - not a project type, or no message backend here
+        pass
+    return None
+
+
 def type_description_hash(type_name: str, schema_text: str) -> str:
     """REP-2011 ``RIHS01_...`` hash of a type from its ``ros2msg`` schema; ``""`` if unknown.
 
-    Parses every definition of the schema with rosbags and hashes the result, so it works
-    for types rosbags does not ship. Returns ``""`` when rosbags is missing or parsing fails
-    (rosbag2 also writes an empty hash when it has none).
+    A type of the project whose ``schema_text`` is the project's schema
+    (:func:`spline_msgs_py.msg.schema_text`) gets :func:`spline_msgs_py.msg.type_hash`;
+    any other schema is parsed with rosbags and hashed, so it works for types neither
+    ships. Returns ``""`` when rosbags is missing or parsing fails (rosbag2 also writes an
+    empty hash when it has none).
     """
+    project = _project_type_hash(type_name, schema_text)
+    if project is not None:
+        return project
     try:
         from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 

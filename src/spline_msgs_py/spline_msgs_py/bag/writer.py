@@ -49,6 +49,7 @@ from .metadata import (
     custom_data_from_run,
     default_ros_distro,
     encode_run_metadata,
+    rosbag2_record,
     write_metadata,
 )
 from .qos import QosProfile, dump_qos_string, parse_qos
@@ -102,8 +103,11 @@ class BagWriter:
         values. Stored in each file's MCAP metadata record ``spline_stack.run`` and in
         ``metadata.yaml`` ``custom_data`` (rosbag2 version >= 6).
     rosbag2_version : {9, 8, 5}, optional
-        ``metadata.yaml`` format: 9 as Jazzy writes it (QoS as a list), 8 as Iron, 5 as
-        Humble (QoS as a YAML string, no ``custom_data``). Humble's ``ros2 bag`` reads 5 only.
+        ``metadata.yaml`` format and MCAP ``rosbag2`` record: 9 as Jazzy writes them (QoS as
+        a list, ``serialized_metadata`` record), 8 the layout before Jazzy (QoS as a YAML
+        string, ``custom_data`` and ``ros_distro``; Iron reads it), 5 as Humble (QoS as a YAML
+        string, no ``type_description_hash``/``custom_data``/``ros_distro``). Humble's
+        ``ros2 bag`` reads 5 only. Default 9.
     compression : {"zstd", "lz4", "none"}, optional
         MCAP chunk compression. Default ``"zstd"``.
     fsync : bool, optional
@@ -142,8 +146,10 @@ class BagWriter:
             raise ValueError(f"split_seconds: must be > 0 or None, got {split_seconds!r}")
         if not (0.0 < float(flush_seconds) <= 10.0):
             raise ValueError(f"flush_seconds: must be in (0, 10], got {flush_seconds!r}")
-        if rosbag2_version not in SUPPORTED_VERSIONS:
-            raise ValueError(f"rosbag2_version: must be one of {SUPPORTED_VERSIONS}")
+        if isinstance(rosbag2_version, bool) or rosbag2_version not in SUPPORTED_VERSIONS:
+            raise ValueError(
+                f"rosbag2_version: must be one of {SUPPORTED_VERSIONS}, got {rosbag2_version!r}"
+            )
         if compression not in _COMPRESSION:
             raise ValueError(f"compression: must be one of {sorted(_COMPRESSION)}")
         if metadata is not None and not isinstance(metadata, Mapping):
@@ -263,8 +269,10 @@ class BagWriter:
             Offered QoS profiles (rosbag2 ``offered_qos_profiles`` YAML or mappings; missing
             keys default). ``None``: reliable, volatile, keep_last 10.
         type_hash : str, optional
-            ``RIHS01_...`` hash for ``type_description_hash``; computed from ``schema_text``
-            (needs ``rosbags``) when omitted and the metadata version has the field.
+            ``RIHS01_...`` hash for ``type_description_hash`` and the channel's
+            ``topic_type_hash``; when omitted and the metadata version has the field (7 and
+            later), :func:`~spline_msgs_py.bag.schemas.type_description_hash` computes it from
+            ``schema_text`` (``""`` if it cannot).
 
         Raises
         ------
@@ -284,8 +292,9 @@ class BagWriter:
                 from .schemas import type_description_hash
 
                 type_hash = type_description_hash(type_name, schema_text)
+        # as rosbag2's MCAP plugin: Humble writes no hash, Iron and Jazzy always one ("" if unknown)
         channel_metadata = {"offered_qos_profiles": dump_qos_string(qos, self._version)}
-        if type_hash:
+        if self._version >= 7:
             channel_metadata["topic_type_hash"] = type_hash
         topic = _Topic(name, type_name, schema_text, qos, type_hash, channel_metadata)
         with self._lock:
@@ -435,7 +444,11 @@ class BagWriter:
         fsync_directory(self._directory)
         writer = Writer(stream, chunk_size=_CHUNK_SIZE, compression=self._compression)
         writer.start(profile="ros2", library=f"{WRITER_ID} ({LIBRARY_IDENTIFIER})")
-        writer.add_metadata(ROSBAG2_RECORD, {"ROS_DISTRO": self._ros_distro})
+        opened = FileEntry(data_file_name(self._stem, self._index), 0, 0, 0)
+        writer.add_metadata(
+            ROSBAG2_RECORD,
+            rosbag2_record(self._metadata_document(opened, with_open_counts=False), self._ros_distro),
+        )
         writer.add_metadata(
             BAG_RECORD,
             {
@@ -480,13 +493,21 @@ class BagWriter:
     def _close_file(self) -> IO[bytes]:
         """Finish the MCAP file and hand it to the OS; return the still open stream."""
         assert self._mcap is not None and self._stream is not None
+        entry = FileEntry(
+            data_file_name(self._stem, self._index),
+            self._file_messages,
+            self._file_start,
+            self._file_end,
+        )
+        if self._version >= 9:  # Jazzy updates the record when a file is closed (split or end)
+            self._mcap.add_metadata(
+                ROSBAG2_RECORD,
+                rosbag2_record(self._metadata_document(entry, with_open_counts=True), self._ros_distro),
+            )
         self._mcap.finish()
         self._stream.flush()  # complete file in the OS: valid after a process crash
         stream = self._stream
-        name = data_file_name(self._stem, self._index)
-        self._completed.append(
-            FileEntry(name, self._file_messages, self._file_start, self._file_end)
-        )
+        self._completed.append(entry)
         for topic in self._topics.values():
             topic.completed_count += topic.file_count
             topic.file_count = 0
@@ -512,15 +533,24 @@ class BagWriter:
         else:
             self._jobs.put(lambda: self._finalize_file(stream, document))
 
-    def _metadata_document(self) -> dict[str, Any]:
+    def _metadata_document(
+        self, open_file: FileEntry | None = None, *, with_open_counts: bool = False
+    ) -> dict[str, Any]:
+        """``metadata.yaml`` of the finalised files, plus ``open_file`` (and its counts) if given."""
         topics = [
-            TopicEntry(t.name, t.type_name, t.qos, t.type_hash, t.completed_count)
+            TopicEntry(
+                t.name,
+                t.type_name,
+                t.qos,
+                t.type_hash,
+                t.completed_count + (t.file_count if with_open_counts else 0),
+            )
             for t in self._topics.values()
         ]
         return build_metadata(
             version=self._version,
             topics=topics,
-            files=self._completed,
+            files=[*self._completed, open_file] if open_file is not None else self._completed,
             custom_data=self._custom_data,
             ros_distro=self._ros_distro,
         )

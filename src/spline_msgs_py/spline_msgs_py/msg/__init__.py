@@ -5,14 +5,16 @@ On the ``rclpy`` backend these names are the real generated classes
 IDL structs of :mod:`spline_msgs_py.msg.idl`.  Field names and defaults are the
 same; the one visible difference is that ``float64[]`` is an ``array.array('d')``
 under rclpy and a ``list`` under the adapter (``spline_msgs_py.convert`` accepts
-both).
+both).  A ROS ``byte`` (``DiagnosticStatus.level``) is a 1-byte ``bytes`` under both,
+as are its constants (``DiagnosticStatus.WARN == b"\\x01"``).
 
 Helpers (backend-agnostic, used by the bag tools):
 
 * :func:`ros_type_name` -- ``"std_msgs/msg/Float64MultiArray"`` of a class or instance;
 * :func:`schema_text` -- the concatenated ``ros2msg`` schema for MCAP;
 * :func:`serialize` / :func:`deserialize` -- CDR bytes incl. the 4-byte encapsulation header;
-* :func:`type_by_name` -- the backend's class for a type name; :func:`idl_type` -- the IDL class.
+* :func:`type_by_name` -- the backend's class for a type name; :func:`idl_type` -- the IDL class;
+* :func:`type_hash` -- the REP-2011 ``RIHS01_...`` hash of a type name (what ROS 2 endpoints announce).
 """
 
 from __future__ import annotations
@@ -30,15 +32,16 @@ from .schemas import (
     ros_type_name_from_dds,
     schema_text,
 )
+from .type_hashes import type_hash
 
 __all__ = [
     "BACKEND",
     "Time", "Duration", "Header", "String", "Float64", "Bool", "Int64",
     "MultiArrayDimension", "MultiArrayLayout", "Float64MultiArray", "Clock",
     "Vector3", "Vector3Stamped", "Point", "Quaternion", "Pose", "PoseStamped",
-    "Twist", "TwistStamped", "Wrench", "WrenchStamped",
+    "Twist", "TwistStamped", "Wrench", "WrenchStamped", "KeyValue", "DiagnosticStatus", "DiagnosticArray",
     "TYPE_NAMES", "ros_type_name", "schema_text", "dds_type_name", "normalize_type_name",
-    "ros_type_name_from_dds", "type_by_name", "idl_type", "serialize", "deserialize",
+    "ros_type_name_from_dds", "type_by_name", "idl_type", "serialize", "deserialize", "type_hash",
     "SCHEMA_ENCODING", "MESSAGE_ENCODING", "MSG_DEFINITIONS", "DELIMITER",
 ]
 
@@ -55,10 +58,12 @@ TYPE_NAMES: tuple[str, ...] = (
     "geometry_msgs/msg/Quaternion", "geometry_msgs/msg/Pose", "geometry_msgs/msg/PoseStamped",
     "geometry_msgs/msg/Twist", "geometry_msgs/msg/TwistStamped", "geometry_msgs/msg/Wrench",
     "geometry_msgs/msg/WrenchStamped",
+    "diagnostic_msgs/msg/KeyValue", "diagnostic_msgs/msg/DiagnosticStatus", "diagnostic_msgs/msg/DiagnosticArray",
 )
 
-if BACKEND == "rclpy":  # pragma: no cover - rclpy is not installable on the dev machines
+if BACKEND == "rclpy":
     from builtin_interfaces.msg import Duration, Time
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from geometry_msgs.msg import (
         Point, Pose, PoseStamped, Quaternion, Twist, TwistStamped, Vector3, Vector3Stamped, Wrench,
         WrenchStamped,
@@ -69,9 +74,9 @@ if BACKEND == "rclpy":  # pragma: no cover - rclpy is not installable on the dev
     )
 else:
     from .idl import (  # noqa: F401  (re-exported)
-        Bool, Clock, Duration, Float64, Float64MultiArray, Header, Int64, MultiArrayDimension,
-        MultiArrayLayout, Point, Pose, PoseStamped, Quaternion, String, Time, Twist, TwistStamped,
-        Vector3, Vector3Stamped, Wrench, WrenchStamped,
+        Bool, Clock, DiagnosticArray, DiagnosticStatus, Duration, Float64, Float64MultiArray, Header, Int64,
+        KeyValue, MultiArrayDimension, MultiArrayLayout, Point, Pose, PoseStamped, Quaternion, String, Time,
+        Twist, TwistStamped, Vector3, Vector3Stamped, Wrench, WrenchStamped,
     )
 
 _BY_NAME: dict[str, type] = {name: globals()[name.rsplit("/", 1)[1]] for name in TYPE_NAMES}

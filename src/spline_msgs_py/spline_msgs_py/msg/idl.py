@@ -37,8 +37,10 @@ __all__ = [
     "Clock",
     "Vector3", "Vector3Stamped", "Point", "Quaternion", "Pose", "PoseStamped",
     "Twist", "TwistStamped", "Wrench", "WrenchStamped",
+    "KeyValue", "DiagnosticStatus", "DiagnosticArray",
     "Gid", "NodeEntitiesInfo", "ParticipantEntitiesInfo",
-    "IDL_TYPES",
+    "HumbleGid", "HumbleNodeEntitiesInfo", "HumbleParticipantEntitiesInfo",
+    "IDL_TYPES", "HUMBLE_DISCOVERY_TYPES",
 ]
 
 
@@ -214,21 +216,67 @@ class WrenchStamped(IdlStruct, typename="geometry_msgs::msg::dds_::WrenchStamped
     wrench: Wrench = field(default_factory=Wrench)
 
 
-# --------------------------------------------------------------------------- rmw_dds_common (Humble)
+# --------------------------------------------------------------------------- diagnostic_msgs
+@dataclass
+class KeyValue(IdlStruct, typename="diagnostic_msgs::msg::dds_::KeyValue_"):
+    """diagnostic_msgs/msg/KeyValue: ``key`` and ``value`` (both strings)."""
+
+    key: str = ""
+    value: str = ""
+
+
+@dataclass
+class DiagnosticStatus(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticStatus_"):
+    """diagnostic_msgs/msg/DiagnosticStatus: ``level`` (ROS ``byte``), ``name``, ``message``,
+    ``hardware_id``, ``values`` (KeyValue[]).
+
+    ``level`` is a ``bytes`` object of length 1, as in ``rclpy`` (``b"\\x01"``), and the level
+    constants are too: ``DiagnosticStatus.OK``, ``WARN``, ``ERROR``, ``STALE`` =
+    ``b"\\x00"`` ... ``b"\\x03"``.  On the wire a ROS ``byte`` is one octet; it is declared here
+    as ``uint8[1]``, which has the same CDR bytes (size 1, alignment 1) and holds ``bytes``.
+    """
+
+    OK = b"\x00"
+    WARN = b"\x01"
+    ERROR = b"\x02"
+    STALE = b"\x03"
+
+    level: array[uint8, 1] = b"\x00"
+    name: str = ""
+    message: str = ""
+    hardware_id: str = ""
+    values: sequence[KeyValue] = field(default_factory=list)
+
+
+@dataclass
+class DiagnosticArray(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticArray_"):
+    """diagnostic_msgs/msg/DiagnosticArray: ``header`` and ``status`` (DiagnosticStatus[])."""
+
+    header: Header = field(default_factory=Header)
+    status: sequence[DiagnosticStatus] = field(default_factory=list)
+
+
+# --------------------------------------------------------------------------- rmw_dds_common
+# ``ros_discovery_info`` (what ``ros2 node list`` reads).  Jazzy's layout is the default; Humble's
+# Gid is 24 bytes (a 16-byte DDS GUID, zero padded).  Both keep readers before writers.
 def _zero_gid() -> bytes:
+    return bytes(16)
+
+
+def _zero_humble_gid() -> bytes:
     return bytes(24)
 
 
 @dataclass
 class Gid(IdlStruct, typename="rmw_dds_common::msg::dds_::Gid_"):
-    """rmw_dds_common/msg/Gid as in Humble: ``char[24] data`` (a 16-byte DDS GUID, zero padded)."""
+    """rmw_dds_common/msg/Gid (Jazzy): ``uint8[16] data``, the DDS GUID of an entity."""
 
-    data: array[uint8, 24] = field(default_factory=_zero_gid)
+    data: array[uint8, 16] = field(default_factory=_zero_gid)
 
 
 @dataclass
 class NodeEntitiesInfo(IdlStruct, typename="rmw_dds_common::msg::dds_::NodeEntitiesInfo_"):
-    """rmw_dds_common/msg/NodeEntitiesInfo (Humble field order: readers before writers)."""
+    """rmw_dds_common/msg/NodeEntitiesInfo (Jazzy): a node's name and its readers' and writers' gids."""
 
     node_namespace: bounded_str[256] = ""
     node_name: bounded_str[256] = ""
@@ -238,18 +286,49 @@ class NodeEntitiesInfo(IdlStruct, typename="rmw_dds_common::msg::dds_::NodeEntit
 
 @dataclass
 class ParticipantEntitiesInfo(IdlStruct, typename="rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_"):
-    """rmw_dds_common/msg/ParticipantEntitiesInfo: what ``ros2 node list`` reads from ``ros_discovery_info``."""
+    """rmw_dds_common/msg/ParticipantEntitiesInfo (Jazzy): one sample per participant on ``ros_discovery_info``."""
 
     gid: Gid = field(default_factory=Gid)
     node_entities_info_seq: sequence[NodeEntitiesInfo] = field(default_factory=list)
 
 
-#: ROS 2 type name ("pkg/msg/Type") -> IDL class, for every type defined here.
-IDL_TYPES: dict[str, type] = {}
-for _cls in (Time, Duration, Header, String, Float64, Bool, Int64, MultiArrayDimension,
-             MultiArrayLayout, Float64MultiArray, Clock, Vector3, Vector3Stamped, Point,
-             Quaternion, Pose, PoseStamped, Twist, TwistStamped, Wrench, WrenchStamped,
-             Gid, NodeEntitiesInfo, ParticipantEntitiesInfo):
-    _pkg, _msg, _dds, _name = _cls.__idl_typename__.split("::")
-    IDL_TYPES[f"{_pkg}/{_msg}/{_name[:-1]}"] = _cls
-del _cls, _pkg, _msg, _dds, _name
+@dataclass
+class HumbleGid(IdlStruct, typename="rmw_dds_common::msg::dds_::Gid_"):
+    """rmw_dds_common/msg/Gid as in Humble: ``char[24] data`` (a 16-byte DDS GUID, zero padded)."""
+
+    data: array[uint8, 24] = field(default_factory=_zero_humble_gid)
+
+
+@dataclass
+class HumbleNodeEntitiesInfo(IdlStruct, typename="rmw_dds_common::msg::dds_::NodeEntitiesInfo_"):
+    """rmw_dds_common/msg/NodeEntitiesInfo as in Humble (24-byte gids)."""
+
+    node_namespace: bounded_str[256] = ""
+    node_name: bounded_str[256] = ""
+    reader_gid_seq: sequence[HumbleGid] = field(default_factory=list)
+    writer_gid_seq: sequence[HumbleGid] = field(default_factory=list)
+
+
+@dataclass
+class HumbleParticipantEntitiesInfo(IdlStruct, typename="rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_"):
+    """rmw_dds_common/msg/ParticipantEntitiesInfo as in Humble (24-byte gids)."""
+
+    gid: HumbleGid = field(default_factory=HumbleGid)
+    node_entities_info_seq: sequence[HumbleNodeEntitiesInfo] = field(default_factory=list)
+
+
+def _ros_name(cls: type) -> str:
+    pkg, _msg, _dds, name = cls.__idl_typename__.split("::")
+    return f"{pkg}/{_msg}/{name[:-1]}"
+
+
+#: ROS 2 type name ("pkg/msg/Type") -> IDL class, for every type defined here (rmw_dds_common: Jazzy).
+IDL_TYPES: dict[str, type] = {_ros_name(_cls): _cls for _cls in (
+    Time, Duration, Header, String, Float64, Bool, Int64, MultiArrayDimension, MultiArrayLayout,
+    Float64MultiArray, Clock, Vector3, Vector3Stamped, Point, Quaternion, Pose, PoseStamped, Twist,
+    TwistStamped, Wrench, WrenchStamped, KeyValue, DiagnosticStatus, DiagnosticArray,
+    Gid, NodeEntitiesInfo, ParticipantEntitiesInfo)}
+
+#: The rmw_dds_common types in Humble's layout, by ROS 2 type name (same DDS type names).
+HUMBLE_DISCOVERY_TYPES: dict[str, type] = {_ros_name(_cls): _cls for _cls in (
+    HumbleGid, HumbleNodeEntitiesInfo, HumbleParticipantEntitiesInfo)}

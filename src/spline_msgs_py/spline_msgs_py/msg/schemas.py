@@ -8,16 +8,20 @@ the top-level definition first, then each dependency, depth first, in sorted
 order of the dependency names as written in the field types (a bare type such as
 ``Pose`` is qualified with the current package: ``geometry_msgs/Pose``), each
 one once, preceded by ``"\\n" + "=" * 80 + "\\nMSG: <pkg>/<Type>\\n"``.  The
-``.msg`` texts below carry the fields, types and defaults of the ROS 2 Humble
-files (comments left out: they are not part of the type).
+``.msg`` texts below carry the constants, fields, types and defaults of the ROS 2
+files (comments left out: they are not part of the type); they are the same in
+Humble and Jazzy except ``rmw_dds_common/msg/Gid`` (Jazzy's here, Humble's in
+:data:`HUMBLE_DISCOVERY_DEFINITIONS`).  They are also the input of the type hashes
+(:mod:`spline_msgs_py.msg.type_hash`).
 """
 
 from __future__ import annotations
 
 import re
+from typing import Mapping
 
 __all__ = [
-    "MSG_DEFINITIONS", "SCHEMA_ENCODING", "MESSAGE_ENCODING", "DELIMITER",
+    "MSG_DEFINITIONS", "HUMBLE_DISCOVERY_DEFINITIONS", "SCHEMA_ENCODING", "MESSAGE_ENCODING", "DELIMITER",
     "normalize_type_name", "schema_text", "dds_type_name", "ros_type_name_from_dds",
 ]
 
@@ -51,14 +55,24 @@ MSG_DEFINITIONS: dict[str, str] = {
     "geometry_msgs/msg/TwistStamped": "std_msgs/Header header\nTwist twist\n",
     "geometry_msgs/msg/Wrench": "Vector3 force\nVector3 torque\n",
     "geometry_msgs/msg/WrenchStamped": "std_msgs/Header header\nWrench wrench\n",
-    # Humble's rmw_dds_common (Jazzy changed Gid to 16 bytes and swapped reader/writer order).
-    "rmw_dds_common/msg/Gid": "char[24] data\n",
+    "diagnostic_msgs/msg/KeyValue": "string key\nstring value\n",
+    "diagnostic_msgs/msg/DiagnosticStatus": (
+        "byte OK=0\nbyte WARN=1\nbyte ERROR=2\nbyte STALE=3\n"
+        "byte level\nstring name\nstring message\nstring hardware_id\nKeyValue[] values\n"
+    ),
+    "diagnostic_msgs/msg/DiagnosticArray": "std_msgs/Header header\nDiagnosticStatus[] status\n",
+    # rmw_dds_common as in Jazzy (ros_discovery_info); Humble's Gid is char[24]: HUMBLE_DISCOVERY_DEFINITIONS
+    "rmw_dds_common/msg/Gid": "char[16] data\n",
     "rmw_dds_common/msg/NodeEntitiesInfo": (
         "string<=256 node_namespace\nstring<=256 node_name\n"
         "Gid[] reader_gid_seq\nGid[] writer_gid_seq\n"
     ),
     "rmw_dds_common/msg/ParticipantEntitiesInfo": "Gid gid\nNodeEntitiesInfo[] node_entities_info_seq\n",
 }
+
+#: What differs in ROS 2 Humble's rmw_dds_common (only the Gid: 24 bytes); the Humble set of
+#: definitions is ``{**MSG_DEFINITIONS, **HUMBLE_DISCOVERY_DEFINITIONS}``.
+HUMBLE_DISCOVERY_DEFINITIONS: dict[str, str] = {"rmw_dds_common/msg/Gid": "char[24] data\n"}
 
 _PRIMITIVES = frozenset({
     "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
@@ -122,7 +136,7 @@ def _dependencies(text: str, package: str) -> list[str]:
     return sorted(deps)
 
 
-def schema_text(type_name: str) -> str:
+def schema_text(type_name: str, definitions: Mapping[str, str] | None = None) -> str:
     """Concatenated ``ros2msg`` definition of ``type_name`` with all its dependencies.
 
     This is the MCAP ``Schema.data`` rosbag2 writes (encoding
@@ -132,6 +146,8 @@ def schema_text(type_name: str) -> str:
     ----------
     type_name : str
         ``"std_msgs/msg/Float64MultiArray"`` (also ``pkg/Type`` or the DDS name).
+    definitions : mapping of str to str, optional
+        The ``.msg`` texts to use (default :data:`MSG_DEFINITIONS`).
 
     Returns
     -------
@@ -150,20 +166,21 @@ def schema_text(type_name: str) -> str:
     KeyError
         If the type (or one of its dependencies) is not defined in :data:`MSG_DEFINITIONS`.
     """
+    defs = MSG_DEFINITIONS if definitions is None else definitions
     root = normalize_type_name(type_name)
-    if root not in MSG_DEFINITIONS:
-        raise KeyError(f"no .msg definition for type_name {type_name!r}; known: {sorted(MSG_DEFINITIONS)}")
+    if root not in defs:
+        raise KeyError(f"no .msg definition for type_name {type_name!r}; known: {sorted(defs)}")
     seen: set[str] = set()
 
     def append(full_name: str) -> str:
-        text = MSG_DEFINITIONS[full_name]
+        text = defs[full_name]
         out = text
         for dep in _dependencies(text, full_name.split("/")[0]):
             if dep in seen:
                 continue
             seen.add(dep)
             dep_full = normalize_type_name(dep)
-            if dep_full not in MSG_DEFINITIONS:
+            if dep_full not in defs:
                 raise KeyError(f"no .msg definition for {dep!r} (needed by {full_name})")
             out += f"\n{DELIMITER}\nMSG: {dep}\n" + append(dep_full)
         return out

@@ -1,7 +1,8 @@
 """The one runtime API every node uses (nodes never import rclpy or cyclonedds).
 
-Backend: real ``rclpy`` when importable, else the project's Cyclone DDS adapter;
-``SPLINE_STACK_BACKEND=cyclone|rclpy`` overrides (see :mod:`spline_msgs_py.msg._backend`).
+Backend: real ``rclpy`` when importable (the default: ROS 2 Jazzy's wheels are in the project's
+environment), else the project's Cyclone DDS adapter; ``SPLINE_STACK_BACKEND=cyclone|rclpy``
+overrides (see :mod:`spline_msgs_py.msg._backend`).
 
 Typical node module::
 
@@ -21,7 +22,7 @@ Typical node module::
 
 API (both backends): ``init(args=None)``, ``ok()``, ``shutdown()``, ``spin(node)``,
 ``spin_once(node, timeout_sec=None)``, ``spin_until(node, predicate, timeout_sec=None)``,
-``run(node_factory, args=None) -> exit code``, ``Node(name, namespace='')`` with
+``run(node_factory, args=None) -> exit code``, ``request_shutdown()``, ``flush(publisher)``, ``Node(name, namespace='')`` with
 ``create_publisher(msg_type, topic, qos=None)``,
 ``create_subscription(msg_type, topic, callback, qos=None, raw=False)``,
 ``create_timer(period_s, callback)`` (``timer.missed``), ``declare_parameter(name, value,
@@ -54,10 +55,10 @@ from .errors import (
 #: ``"rclpy"`` or ``"cyclone"``.
 BACKEND: str = selected_backend()
 
-if BACKEND == "rclpy":  # pragma: no cover - rclpy is not installable on the dev machines
+if BACKEND == "rclpy":
     from ._rclpy import (
         Node, Parameter, ParameterType, SetParametersResult, SingleThreadedExecutor, get_global_executor,
-        init, ok, shutdown, spin, spin_once, spin_until, try_shutdown,
+        init, ok, request_shutdown, shutdown, spin, spin_once, spin_until, try_shutdown,
     )
 else:
     from .cyclone import (
@@ -66,8 +67,12 @@ else:
     )
     from .parameters import Parameter, ParameterType, SetParametersResult
 
+    def request_shutdown() -> None:
+        """Make ``ok()`` false and wake the executor, so ``spin`` returns (signal- and thread-safe)."""
+        get_default_context().request_shutdown()
+
 __all__ = [
-    "BACKEND", "init", "ok", "shutdown", "try_shutdown", "spin", "spin_once", "spin_until", "run", "Node",
+    "BACKEND", "init", "ok", "shutdown", "try_shutdown", "request_shutdown", "flush", "spin", "spin_once", "spin_until", "run", "Node",
     "SingleThreadedExecutor", "get_global_executor", "Parameter", "ParameterType", "SetParametersResult",
     "QosProfile", "remove_ros_args", "parse_ros_args",
     "SplineRuntimeError", "NotInitialized", "ArgumentError", "TopicMismatch", "ParameterError",
@@ -123,6 +128,15 @@ def run(node_factory: Callable[[], Any], args: Sequence[str] | None = None) -> i
     finally:
         try:
             if node is not None:
-                node.destroy_node()
+                node.destroy_node()  # still inside the context: final diagnostics go out
+        except KeyboardInterrupt:
+            pass
         finally:
             shutdown()
+
+
+def flush(publisher: Any, timeout_sec: float = 1.0) -> bool:
+    """Wait until reliable readers acknowledged everything ``publisher`` sent (the last sample of a
+    node before it exits); False on timeout. Fast DDS drops unacknowledged samples when a writer is
+    deleted; Cyclone lingers, so there this returns at once in the usual case."""
+    return bool(publisher.flush(timeout_sec))

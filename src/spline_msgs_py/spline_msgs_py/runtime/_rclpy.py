@@ -1,7 +1,7 @@
-"""Thin pass-through to real ``rclpy`` with the few additions the stack's API has.
+"""Thin layer over real ``rclpy`` with the few additions the stack's API has.
 
-Used when ``rclpy`` is importable (or ``SPLINE_STACK_BACKEND=rclpy``).  Additions over
-rclpy, so node code is identical on both backends:
+The default backend wherever ``rclpy`` is importable (``SPLINE_STACK_BACKEND=cyclone`` selects
+the adapter instead). Additions over rclpy, so node code is identical on both backends:
 
 * ``Node(name, namespace)`` accepts the namespace positionally;
 * ``create_publisher``/``create_subscription`` take a :class:`~spline_msgs_py.topics.QosProfile`
@@ -14,41 +14,76 @@ rclpy, so node code is identical on both backends:
   (rclpy has no graph-event API in Python);
 * ``spin``/``spin_once`` return (instead of raising) on SIGINT/SIGTERM or external shutdown.
 
-Not testable on the dev machines (rclpy cannot be installed there); exercised on ROS 2 hosts.
+Lifecycle
+---------
+:func:`init` starts rclpy *without* its signal handlers (``SignalHandlerOptions.NO``): rclpy's
+handlers shut the context down inside the signal, so a node could no longer publish its final
+diagnostics from ``destroy_node``. Ours only set a flag and wake the executor, so ``spin``
+returns, ``destroy_node`` publishes with the context still valid, and :func:`shutdown` ends it.
+A second SIGINT raises ``KeyboardInterrupt`` (a hung callback can still be left). ``shutdown``
+called from inside a callback (the plant at the end of its run) only requests the stop.
+
+Executor
+--------
+``rclpy.experimental.events_executor.EventsExecutor`` where rclpy provides it (Jazzy and later):
+it dispatches from C++ and costs about 40 % of the CPU of ``SingleThreadedExecutor`` for the
+same 1 kHz loop. ``SPLINE_STACK_EXECUTOR=single`` selects ``SingleThreadedExecutor``.
 """
 
 from __future__ import annotations
 
+import os
+import signal
+import threading
 import time
 from typing import Any, Callable, Sequence
 
 import rclpy  # noqa: F401  (import error here means: no ROS 2 environment)
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult  # noqa: F401
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node as _RclpyNode
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from spline_msgs_py import msg as _msg
 from spline_msgs_py.topics import DEFAULT, TOPICS, QosProfile
 
+from .dds_config import ensure_ros_discovery_range
 from .errors import ParameterRejected, ParameterTypeError, TopicMismatch, UnknownParameter
 
-try:  # Humble+
-    from rclpy.executors import ExternalShutdownException
-except ImportError:  # pragma: no cover
-    class ExternalShutdownException(Exception):  # type: ignore[no-redef]
-        pass
-
 try:
-    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-except ImportError:  # pragma: no cover
-    InvalidParameterTypeException = InvalidParameterValueException = ValueError  # type: ignore
+    from rclpy.experimental.events_executor import EventsExecutor
+except ImportError:  # pragma: no cover - rclpy before Jazzy
+    EventsExecutor = None  # type: ignore[assignment,misc]
 
-__all__ = ["Node", "init", "ok", "shutdown", "try_shutdown", "spin", "spin_once", "spin_until",
-           "SingleThreadedExecutor", "Parameter", "SetParametersResult", "rclpy_qos", "get_global_executor"]
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+
+__all__ = ["Node", "init", "ok", "shutdown", "try_shutdown", "request_shutdown", "spin", "spin_once",
+           "spin_until", "SingleThreadedExecutor", "Parameter", "SetParametersResult", "rclpy_qos",
+           "get_global_executor", "executor_kind", "EXECUTOR_ENV"]
 
 ParameterType = Parameter.Type
+
+#: Environment variable choosing the executor: ``events`` (default where available) or ``single``.
+EXECUTOR_ENV = "SPLINE_STACK_EXECUTOR"
+_EXECUTORS = ("events", "single")
+_SPIN_SLICE_S = 0.1  # longest wait inside spin(): a stop request is seen within this
+
+
+def executor_kind() -> str:
+    """``"events"`` or ``"single"``: the executor :func:`spin` uses in this process.
+
+    Raises
+    ------
+    ValueError
+        If ``SPLINE_STACK_EXECUTOR`` names another executor.
+    """
+    wanted = os.environ.get(EXECUTOR_ENV, "").strip().lower() or "events"
+    if wanted not in _EXECUTORS:
+        raise ValueError(f"{EXECUTOR_ENV}={wanted!r}: expected one of {_EXECUTORS}")
+    return "events" if wanted == "events" and EventsExecutor is not None else "single"
 
 
 def rclpy_qos(profile: QosProfile) -> QoSProfile:
@@ -63,23 +98,82 @@ def rclpy_qos(profile: QosProfile) -> QoSProfile:
     )
 
 
+class _State:
+    """Process-wide lifecycle state of this backend."""
+
+    stop = False
+    signals = 0
+    spinning = 0
+    executor: Any = None
+    previous_handlers: dict[int, Any] = {}
+
+
+def _wake() -> None:
+    ex = _State.executor
+    if ex is not None:
+        try:
+            ex.wake()
+        except Exception:  # noqa: BLE001 - executor already shut down
+            pass
+
+
+def request_shutdown() -> None:
+    """Make :func:`ok` false and wake the executor; :func:`spin` returns (signal- and thread-safe)."""
+    _State.stop = True
+    _wake()
+
+
+def _on_signal(signum: int, frame: Any) -> None:
+    _State.signals += 1
+    if _State.signals > 1 and signum == signal.SIGINT:
+        raise KeyboardInterrupt
+    request_shutdown()
+
+
 def init(args: Sequence[str] | None = None, **kw: Any) -> None:
+    """``rclpy.init`` without rclpy's signal handlers; ours make ``spin`` return (see module docs)."""
+    ensure_ros_discovery_range()
+    kw.setdefault("signal_handler_options", SignalHandlerOptions.NO)
     rclpy.init(args=args, **kw)
+    _State.stop = False
+    _State.signals = 0
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            _State.previous_handlers[sig] = signal.signal(sig, _on_signal)
 
 
 def ok(context: Any = None) -> bool:
-    return rclpy.ok(context=context)
+    return not _State.stop and rclpy.ok(context=context)
 
 
 def shutdown(context: Any = None) -> None:
+    """End the run. Inside a callback (while spinning) this only requests the stop; otherwise it
+    shuts the executor and the rclpy context down and restores the signal handlers. Idempotent."""
+    if _State.spinning:
+        request_shutdown()
+        return
+    _State.stop = True
+    ex, _State.executor = _State.executor, None
+    if ex is not None:
+        try:
+            ex.shutdown()
+        except Exception:  # noqa: BLE001 - context already gone
+            pass
     rclpy.try_shutdown(context=context)
+    if threading.current_thread() is threading.main_thread():
+        for sig, handler in list(_State.previous_handlers.items()):
+            signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
+        _State.previous_handlers.clear()
 
 
 try_shutdown = shutdown
 
 
 def get_global_executor() -> Any:
-    return rclpy.get_global_executor()
+    """The process's executor (an ``EventsExecutor`` or ``SingleThreadedExecutor``)."""
+    if _State.executor is None:
+        _State.executor = EventsExecutor() if executor_kind() == "events" else SingleThreadedExecutor()
+    return _State.executor
 
 
 def _checked_once(node: Any) -> None:
@@ -87,32 +181,50 @@ def _checked_once(node: Any) -> None:
         node.check_parameter_overrides()
 
 
+def _attach(node: Any, executor: Any) -> Any:
+    ex = executor or get_global_executor()
+    if node is not None and node not in ex.get_nodes():
+        ex.add_node(node)
+    return ex
+
+
 def spin(node: Any, executor: Any = None) -> None:
+    """Run callbacks until SIGINT/SIGTERM, :func:`shutdown` or :func:`request_shutdown`."""
     _checked_once(node)
+    ex = _attach(node, executor)
+    _State.spinning += 1
     try:
-        rclpy.spin(node, executor=executor)
+        while ok():
+            ex.spin_once(timeout_sec=_SPIN_SLICE_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    finally:
+        _State.spinning -= 1
 
 
 def spin_once(node: Any, *, executor: Any = None, timeout_sec: float | None = None) -> None:
     _checked_once(node)
+    ex = _attach(node, executor)
+    _State.spinning += 1
     try:
-        rclpy.spin_once(node, executor=executor, timeout_sec=timeout_sec)
+        ex.spin_once(timeout_sec=_SPIN_SLICE_S if timeout_sec is None else timeout_sec)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    finally:
+        _State.spinning -= 1
 
 
 def spin_until(node: Any, predicate: Callable[[], bool], timeout_sec: float | None = None,
                executor: Any = None) -> bool:
     end = None if timeout_sec is None else time.monotonic() + timeout_sec
-    while rclpy.ok():
+    while ok():
         if predicate():
             return True
         remaining = None if end is None else end - time.monotonic()
         if remaining is not None and remaining <= 0:
             return False
-        spin_once(node, executor=executor, timeout_sec=remaining)
+        spin_once(node, executor=executor,
+                  timeout_sec=_SPIN_SLICE_S if remaining is None else min(remaining, _SPIN_SLICE_S))
     return predicate()
 
 
@@ -132,7 +244,7 @@ class Node(_RclpyNode):
         super().__init__(node_name, namespace=namespace or None, **kw)
         self._spline_overrides_checked = False
 
-    def _spline_profile(self, msg_type: type, topic: str, qos: Any) -> Any:
+    def _spline_profile(self, msg_type: type, topic: str, qos: Any, endpoint: str = "publisher") -> Any:
         if qos is not None and not isinstance(qos, (QosProfile, int)):
             return qos  # an rclpy QoSProfile: the caller knows what it does
         profile = QosProfile(depth=qos) if isinstance(qos, int) else qos
@@ -142,8 +254,7 @@ class Node(_RclpyNode):
             name = _msg.ros_type_name(msg_type)
             if name != spec.msg_type_name:
                 raise TopicMismatch(f"topic {spec.name!r} carries {spec.msg_type_name}, not {name}")
-            if profile is not None and (profile.reliability, profile.durability) != (
-                    spec.qos.reliability, spec.qos.durability):  # history/depth may differ (local)
+            if profile is not None and not spec.accepts(profile, endpoint):  # history/depth are local
                 raise TopicMismatch(f"topic {spec.name!r} must use QoS {spec.qos}, got {profile}")
             profile = profile or spec.qos
         return rclpy_qos(profile or DEFAULT)
@@ -152,12 +263,25 @@ class Node(_RclpyNode):
         pub = super().create_publisher(msg_type, topic, self._spline_profile(msg_type, topic, qos_profile), **kw)
         pub.wait_for_subscriptions = (  # type: ignore[attr-defined]
             lambda count=1, timeout_sec=None: _poll(lambda: pub.get_subscription_count() >= count, timeout_sec))
+        pub.flush = (  # type: ignore[attr-defined]
+            lambda timeout_sec=1.0: pub.wait_for_all_acked(Duration(nanoseconds=int(timeout_sec * 1e9))))
         return pub
+
+    def destroy_node(self) -> None:
+        ex = _State.executor
+        if ex is not None:
+            try:
+                if self in ex.get_nodes():
+                    ex.remove_node(self)
+            except Exception:  # noqa: BLE001 - executor already shut down
+                pass
+        super().destroy_node()
 
     def create_subscription(self, msg_type: type, topic: str, callback: Callable[[Any], Any],
                             qos_profile: Any = None, *, raw: bool = False, **kw: Any) -> Any:
         sub = super().create_subscription(msg_type, topic, callback,
-                                          self._spline_profile(msg_type, topic, qos_profile), raw=raw, **kw)
+                                          self._spline_profile(msg_type, topic, qos_profile, "subscription"),
+                                          raw=raw, **kw)
         if not hasattr(sub, "get_publisher_count"):
             sub.get_publisher_count = lambda: self.count_publishers(sub.topic_name)  # type: ignore[attr-defined]
         sub.wait_for_publishers = (  # type: ignore[attr-defined]
@@ -181,6 +305,13 @@ class Node(_RclpyNode):
         timer = super().create_timer(timer_period_sec, counted, callback_group, clock)
         timer.missed = 0
         holder["timer"] = timer
+        rcl_reset = timer.reset
+
+        def reset() -> None:  # the next call is one period from now: count from here
+            rcl_reset()
+            state["start"], state["k"] = time.monotonic_ns(), 1
+
+        timer.reset = reset
         return timer
 
     def declare_parameter(self, name: str, value: Any = None, description: str = "", read_only: bool = False,

@@ -20,7 +20,8 @@ from __future__ import annotations
 
 import os
 
-__all__ = ["DDS_MODE_ENV", "LOOPBACK_CONFIG", "MAX_PARTICIPANTS_PER_HOST", "ensure_dds_config", "domain_id"]
+__all__ = ["DDS_MODE_ENV", "LOOPBACK_CONFIG", "MAX_PARTICIPANTS_PER_HOST", "ensure_dds_config",
+           "ensure_ros_discovery_range", "domain_id"]
 
 DDS_MODE_ENV = "SPLINE_STACK_DDS"
 MAX_PARTICIPANTS_PER_HOST = 100
@@ -52,6 +53,28 @@ def ensure_dds_config() -> str:
         return "loopback only (127.0.0.1)"
     if mode == "network":
         return "Cyclone default (first multicast-capable interface)"
+    raise ValueError(f"{DDS_MODE_ENV}={mode!r}: expected 'loopback' or 'network'")
+
+
+def ensure_ros_discovery_range() -> str:
+    """rclpy backend: the same choice for rmw's discovery. Unless ``ROS_AUTOMATIC_DISCOVERY_RANGE``
+    is already set, loopback mode (the default) sets it to ``LOCALHOST`` before ``rclpy.init``;
+    ``SPLINE_STACK_DDS=network`` leaves ROS 2's default (``SUBNET``). Fast DDS with ``LOCALHOST``
+    still meets the adapter's loopback configuration, so mixed stacks discover each other.
+
+    Raises
+    ------
+    ValueError
+        If ``SPLINE_STACK_DDS`` is neither ``loopback`` nor ``network``.
+    """
+    if os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE"):
+        return f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']} from the environment"
+    mode = os.environ.get(DDS_MODE_ENV, "loopback").strip().lower() or "loopback"
+    if mode == "loopback":
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        return "loopback only (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)"
+    if mode == "network":
+        return "ROS 2 default discovery range (SUBNET)"
     raise ValueError(f"{DDS_MODE_ENV}={mode!r}: expected 'loopback' or 'network'")
 
 

@@ -11,13 +11,13 @@ from typing import Any
 
 import numpy as np
 
-from spline_msgs_py import topics
+from spline_msgs_py import diagnostics, msg, runtime, topics
 from spline_msgs_py.convert import MessageRejected, SignalLayout, clock_cdr, decode, encode, encode_cdr
 
 from ..engine import ControlAffinePlant
 from ..scenario import Scenario, ScenarioError, load_scenario
 
-__all__ = ["writer_qos", "ReadyReporter", "NodeConfig", "declare_run_parameters", "apply_scheduling", "Layouts",
+__all__ = ["writer_qos", "reader_qos", "ReadyReporter", "NodeConfig", "declare_run_parameters", "apply_scheduling", "Layouts",
            "layouts_for", "Rejections", "DiagnosticsPublisher", "decode", "encode", "encode_cdr", "clock_cdr"]
 
 MODES = ("realtime", "lockstep")
@@ -29,6 +29,15 @@ def writer_qos(spec: topics.TopicSpec) -> topics.QosProfile:
     matching) are the table's; the depth is local to the writer. A reader that matched a moment
     after the writer saw it still gets the first samples by retransmission instead of losing them
     to a keep-last-10 history that has already moved on at 1 kHz."""
+    return dataclasses.replace(spec.qos, history="keep_last", depth=max(spec.qos.depth, WRITER_DEPTH))
+
+
+def reader_qos(spec: topics.TopicSpec, mode: str) -> topics.QosProfile:
+    """The topic's profile for a node's *reader*: in lockstep (simulated time, nothing may be lost)
+    a deep history like the writers', so a reader that falls behind during a burst catches up
+    instead of dropping samples; in realtime the table's keep-last depth (the latest sample wins)."""
+    if mode != "lockstep":
+        return spec.qos
     return dataclasses.replace(spec.qos, history="keep_last", depth=max(spec.qos.depth, WRITER_DEPTH))
 
 
@@ -163,18 +172,23 @@ class Rejections:
 
 
 class DiagnosticsPublisher:
-    """Publishes a node's counters as a latched Float64MultiArray (``t[s]`` then counters)."""
+    """Publishes a node's counters as its ``DiagnosticStatus`` on ``/diagnostics`` (latched; level
+    from :func:`spline_msgs_py.diagnostics.level_of`)."""
 
-    def __init__(self, node: Any, spec: topics.TopicSpec) -> None:
+    def __init__(self, node: Any, hardware_id: str) -> None:
+        spec = topics.DIAGNOSTICS_TOPIC
         self.pub = node.create_publisher(spec.msg_type, spec.name, spec.qos)  # keep-last 1, latched
-        self._layout: SignalLayout | None = None
+        self.name = node.get_name()
+        self.hardware_id = hardware_id
 
     def publish(self, t: float, counters: Mapping[str, float]) -> None:
-        keys = sorted(counters)
-        if self._layout is None or self._layout.names[1:] != tuple(f"diag.{k}" for k in keys):
-            self._layout = SignalLayout.from_pairs([(f"diag.{k}", "1") for k in keys])
-        self.pub.publish(encode(self._layout, t, [float(counters[k]) for k in keys]))
+        self.pub.publish(diagnostics.build_array(msg, self.name, self.hardware_id, t, counters))
 
+    def publish_final(self, t: float, counters: Mapping[str, float]) -> None:
+        """The node's last status (``final`` = 1), sent while the context is still valid and
+        acknowledged by the readers before the node goes (see :func:`spline_msgs_py.runtime.flush`)."""
+        self.publish(t, {**counters, "final": 1})
+        runtime.flush(self.pub)
 
 class ReadyReporter:
     """Prints ``READY <node>`` on stdout once ``condition()`` holds (the launcher starts the next

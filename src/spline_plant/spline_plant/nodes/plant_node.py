@@ -2,7 +2,7 @@
 
 Publishes ``/plant/state`` (x and y at t = k dt) and ``/clock``, applies the latest
 ``/controller/command`` with zero-order hold (see :mod:`spline_plant.stepper` for the late-command
-and safe-command rules), publishes its counters on ``/plant/diagnostics``, and exits when the run
+and safe-command rules), publishes its counters on ``/diagnostics``, and exits when the run
 is over.
 """
 from __future__ import annotations
@@ -17,7 +17,7 @@ from spline_msgs_py import runtime, topics
 from spline_msgs_py.msg import Clock
 
 from ..stepper import LATE, SAFE, PlantStepper, StepperConfig
-from .common import DiagnosticsPublisher, Rejections, clock_cdr, declare_run_parameters, encode_cdr, layouts_for, writer_qos
+from .common import DiagnosticsPublisher, Rejections, reader_qos, clock_cdr, declare_run_parameters, encode_cdr, layouts_for, writer_qos
 
 
 class PlantNode(runtime.Node):
@@ -44,9 +44,9 @@ class PlantNode(runtime.Node):
         self.state_pub = self.create_publisher(topics.PLANT_STATE.msg_type, topics.PLANT_STATE.name,
                                                writer_qos(topics.PLANT_STATE))
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK_TOPIC.name, writer_qos(topics.CLOCK_TOPIC))
-        self.diag = DiagnosticsPublisher(self, topics.PLANT_DIAGNOSTICS)
+        self.diag = DiagnosticsPublisher(self, scn.name)
         self.cmd_sub = self.create_subscription(topics.CONTROLLER_COMMAND.msg_type, topics.CONTROLLER_COMMAND.name,
-                                                self.on_command, topics.CONTROLLER_COMMAND.qos, raw=True)
+                                                self.on_command, reader_qos(topics.CONTROLLER_COMMAND, self.cfg.mode), raw=True)
         self._dt_ns = int(round(scn.dt * 1e9))
         self._cpu0 = 0.0
         self.published = 0
@@ -68,6 +68,7 @@ class PlantNode(runtime.Node):
         self._lat_k = 0  # next sample whose latency is still to be measured
         self._t_first = 0.0
         self._last_progress = time.monotonic()
+        self._reported = False
 
     # -- helpers ---------------------------------------------------------------------------------
     def publish_sample(self) -> None:
@@ -88,11 +89,16 @@ class PlantNode(runtime.Node):
         c["state_retransmits"] = self.retransmits
         c["timer_missed"] = getattr(self.timer, "missed", 0)
         c["rejected_total"] = self.rejects.total
+        c["safe_command_active"] = int(self.stepper.last_status == SAFE)
         c.update(self.rejects.counts)
         return c
 
     def finish(self) -> None:
-        self.diag.publish(self.stepper.t, self.counters())
+        """End of the run (or of the wait for peers): report, then stop spinning; the final
+        diagnostics go out from :meth:`destroy_node`, while the context is still valid."""
+        if self._reported:
+            return
+        self._reported = True
         report = self.counters()
         lat = self._lat[: self._lat_n] * 1e3
         if lat.size:
@@ -103,7 +109,15 @@ class PlantNode(runtime.Node):
                       cpu_s=time.process_time(), cpu_s_run=time.process_time() - self._cpu0)
         print(json.dumps({"plant_done": report}), flush=True)
         self.timer.cancel()
-        runtime.try_shutdown()
+        runtime.request_shutdown()
+
+    def destroy_node(self) -> None:
+        try:
+            if hasattr(self, "diag"):  # start-up got that far
+                self.finish()
+                self.diag.publish_final(self.stepper.t, self.counters())
+        finally:
+            super().destroy_node()
 
     def try_start(self) -> bool:
         if self.started:

@@ -76,6 +76,9 @@ class RecorderNode(runtime.Node):
         return on_raw
 
     def destroy_node(self) -> None:
+        if not hasattr(self, "writer"):  # start-up failed before the bag existed
+            super().destroy_node()
+            return
         try:
             # drain what is already queued, then finalise the bag
             deadline = time.monotonic() + 0.3

@@ -1,7 +1,9 @@
 """Process context of the Cyclone adapter: arguments, the DomainParticipant, shutdown, graph.
 
 One ``DomainParticipant`` per process, as rmw does.  ``init()`` installs SIGINT/SIGTERM
-handlers that only set a flag and trigger a guard condition; executors wake on it.
+handlers that only set a flag and trigger a guard condition; executors wake on it.  The
+context also keeps this process's view of the ROS 2 graph: it publishes its nodes on
+``ros_discovery_info`` and reads the other participants' samples (see :mod:`.graph`).
 """
 
 from __future__ import annotations
@@ -14,17 +16,20 @@ import threading
 import time
 from typing import TYPE_CHECKING, Any, Callable, Sequence
 
-from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication, BuiltinTopicDcpsSubscription
+from cyclonedds.builtin import (
+    BuiltinDataReader, BuiltinTopicDcpsParticipant, BuiltinTopicDcpsPublication, BuiltinTopicDcpsSubscription,
+)
 from cyclonedds.core import (
     DDSException, Entity, GuardCondition, InstanceState, Policy, Qos, ReadCondition, SampleState, ViewState,
     WaitSet,
 )
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
-from spline_msgs_py.msg import idl as _idl
+from spline_msgs_py.msg.type_hashes import type_hash_user_data
 from spline_msgs_py.topics import QosProfile
 
 from .. import _log
@@ -32,6 +37,7 @@ from ..arguments import RosArgs, parse_ros_args
 from ..dds_config import domain_id as _domain_id
 from ..dds_config import ensure_dds_config
 from ..errors import NotInitialized, SplineRuntimeError, TopicMismatch
+from .graph import DISCOVERY_QOS, DiscoveryLayout, discovery_layout, discovery_topic
 
 if TYPE_CHECKING:
     from .executor import SingleThreadedExecutor
@@ -44,15 +50,25 @@ _MAX_WAIT_NS = 100_000_000  # upper bound of one blocking wait: signals are hand
 
 
 # ============================================================================ helpers
-def cyclone_qos(profile: QosProfile) -> Qos:
-    """Cyclone QoS for a :class:`~spline_msgs_py.topics.QosProfile`, XCDR1 pinned."""
+def cyclone_qos(profile: QosProfile, user_data: bytes | None = None) -> Qos:
+    """Cyclone QoS for a :class:`~spline_msgs_py.topics.QosProfile`, XCDR1 pinned.
+
+    Parameters
+    ----------
+    profile : QosProfile
+    user_data : bytes, optional
+        USER_DATA of the endpoint (the runtime puts ``typehash=RIHS01_...;`` there).
+    """
     reliability = (Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100))
                    if profile.reliability == "reliable" else Policy.Reliability.BestEffort)
     durability = (Policy.Durability.TransientLocal if profile.durability == "transient_local"
                   else Policy.Durability.Volatile)
     history = (Policy.History.KeepLast(profile.depth) if profile.history == "keep_last"
                else Policy.History.KeepAll)
-    return Qos(reliability, durability, history, Policy.DataRepresentation(use_cdrv0_representation=True))
+    policies = [reliability, durability, history, Policy.DataRepresentation(use_cdrv0_representation=True)]
+    if user_data:
+        policies.append(Policy.Userdata(data=bytes(user_data)))
+    return Qos(*policies)
 
 
 def _delete_entity(entity: Entity | None) -> None:
@@ -63,10 +79,6 @@ def _delete_entity(entity: Entity | None) -> None:
     if ref is not None and ref in Entity._entities:
         del Entity._entities[ref]
         entity._delete(ref)
-
-
-def _gid(entity: Entity) -> _idl.Gid:
-    return _idl.Gid(data=entity.guid.bytes + bytes(8))
 
 
 _libc = None
@@ -93,6 +105,43 @@ def _as_profile(qos: Any) -> QosProfile | None:
     raise TypeError(f"qos_profile must be a spline_msgs_py.topics.QosProfile, an int depth or None, got {qos!r}")
 
 
+class _BuiltinReaders:
+    """Readers of the DDS builtin topics (participants, publications, subscriptions) and their conditions."""
+
+    def __init__(self, participant: DomainParticipant) -> None:
+        alive = SampleState.Any | ViewState.Any | InstanceState.Alive
+        unread = SampleState.NotRead | ViewState.Any | InstanceState.Any
+        gone = SampleState.Any | ViewState.Any | InstanceState.NotAliveDisposed | InstanceState.NotAliveNoWriters
+        self.pubs = BuiltinDataReader(participant, BuiltinTopicDcpsPublication)
+        self.subs = BuiltinDataReader(participant, BuiltinTopicDcpsSubscription)
+        self.participants = BuiltinDataReader(participant, BuiltinTopicDcpsParticipant)
+        self.alive_pubs, self.unread_pubs = ReadCondition(self.pubs, alive), ReadCondition(self.pubs, unread)
+        self.alive_subs, self.unread_subs = ReadCondition(self.subs, alive), ReadCondition(self.subs, unread)
+        self.alive_participants = ReadCondition(self.participants, alive)
+        self.unread_participants = ReadCondition(self.participants, unread)
+        self.gone_participants = ReadCondition(self.participants, gone)
+
+    def unread_pairs(self) -> list[tuple[Any, Any]]:
+        """(reader, its not-read condition) of each builtin reader."""
+        return [(self.pubs, self.unread_pubs), (self.subs, self.unread_subs),
+                (self.participants, self.unread_participants)]
+
+
+def _create_participant(domain: int, attempts: int = 5) -> DomainParticipant:
+    """The process's participant. Creation is retried a few times: with ``ParticipantIndex=auto``
+    Cyclone claims the RTPS unicast port pair of the first free index, and another vendor's
+    participant starting in the same instant (Fast DDS takes the same ports) can win one of the
+    pair between Cyclone's check and its bind; the next attempt takes the next index."""
+    for attempt in range(attempts):
+        try:
+            return DomainParticipant(domain, qos=Qos(Policy.Userdata(data=b"enclave=/;")))
+        except DDSException:
+            if attempt == attempts - 1:
+                raise
+            time.sleep(0.05 * (attempt + 1))
+    raise AssertionError("unreachable")
+
+
 # ============================================================================ context
 class Context:
     """Process-wide state: parsed arguments, the DomainParticipant, shutdown flag, nodes."""
@@ -103,14 +152,24 @@ class Context:
             _log.set_default_level(level, logger_name)
         self.dds_config = ensure_dds_config()
         self.domain_id = _domain_id()
-        self.participant = DomainParticipant(self.domain_id, qos=Qos(Policy.Userdata(data=b"enclave=/;")))
+        self.layout: DiscoveryLayout = discovery_layout()
+        self.participant = _create_participant(self.domain_id)
         self.guard = GuardCondition(self.participant)
         self.nodes: list[Node] = []
         self._topics: dict[str, Topic] = {}
         self._shutdown_requested = False
         self._lock = threading.RLock()
         self._discovery_writer: DataWriter | None = None
-        self._builtin: tuple[Any, ...] | None = None
+        # the other participants' ros_discovery_info: read from the start (a reader history
+        # deep enough for the samples between two graph queries; every query takes them all)
+        self._discovery_topic = discovery_topic(self.participant, self.layout)
+        reader_qos = cyclone_qos(QosProfile("reliable", "transient_local", "keep_last", 1000),
+                                 user_data=type_hash_user_data(self.layout.type_hash))
+        self._discovery_reader = DataReader(self.participant, self._discovery_topic,
+                                            qos=reader_qos + Qos(Policy.IgnoreLocal.Participant))
+        self._discovery_cond = ReadCondition(self._discovery_reader, _ANY_SAMPLE)
+        self._peers: dict[bytes, list[Any]] = {}  # participant GUID -> its NodeEntitiesInfo list
+        self._builtin: _BuiltinReaders | None = None
         self._signals = 0
         self.executors: set[SingleThreadedExecutor] = set()  # registered by the executors
         self.destroyed = False  # participant deleted (shutdown() done), not just requested
@@ -174,50 +233,114 @@ class Context:
         if self._shutdown_requested:
             return
         with self._lock:
+            layout = self.layout
             if self._discovery_writer is None:
-                topic = Topic(self.participant, "ros_discovery_info", _idl.ParticipantEntitiesInfo)
-                qos = cyclone_qos(QosProfile("reliable", "transient_local", "keep_last", 1))
-                self._discovery_writer = DataWriter(self.participant, topic, qos=qos)
+                qos = cyclone_qos(DISCOVERY_QOS, user_data=type_hash_user_data(layout.type_hash))
+                self._discovery_writer = DataWriter(self.participant, self._discovery_topic, qos=qos)
             infos = [
-                _idl.NodeEntitiesInfo(
+                layout.node_info(
                     node_namespace=node.get_namespace(), node_name=node.get_name(),
-                    reader_gid_seq=[_gid(s._reader) for s in node._rt_subs],
-                    writer_gid_seq=[_gid(p._writer) for p in node._rt_pubs])
+                    reader_gid_seq=[layout.make_gid(s._reader.guid.bytes) for s in node._rt_subs],
+                    writer_gid_seq=[layout.make_gid(p._writer.guid.bytes) for p in node._rt_pubs])
                 for node in self.nodes
             ]
-            self._discovery_writer.write(_idl.ParticipantEntitiesInfo(gid=_gid(self.participant),
-                                                                      node_entities_info_seq=infos))
+            self._discovery_writer.write(layout.participant_info(gid=layout.make_gid(self.participant.guid.bytes),
+                                                                 node_entities_info_seq=infos))
+
+    def _take_discovery(self) -> None:
+        """Fold the ``ros_discovery_info`` samples received since the last call into ``_peers``."""
+        with self._lock:
+            info_cls = self.layout.participant_info
+            while True:
+                samples = self._discovery_reader.take(N=256)
+                for sample in samples:
+                    if isinstance(sample, info_cls):
+                        self._peers[bytes(sample.gid.data[:16])] = list(sample.node_entities_info_seq)
+                if len(samples) < 256:
+                    return
+
+    def _peer_infos(self) -> list[tuple[bytes, list[Any]]]:
+        """``(participant GUID, NodeEntitiesInfo list)`` of every other live participant."""
+        self._take_discovery()
+        alive = self.participant_guids()
+        own = bytes(self.participant.guid.bytes)
+        with self._lock:
+            for gone in self._departed_guids():
+                self._peers.pop(gone, None)
+            return [(g, infos) for g, infos in self._peers.items() if g != own and g in alive]
+
+    def node_names_and_namespaces(self) -> list[tuple[str, str]]:
+        """``(name, namespace)`` of every node in the domain: this process's and those other
+        participants announce on ``ros_discovery_info`` (in either layout's field names)."""
+        own = [(n.get_name(), n.get_namespace()) for n in list(self.nodes)]
+        return own + [(i.node_name, i.node_namespace) for _, infos in self._peer_infos() for i in infos]
+
+    def endpoint_owners(self) -> dict[bytes, tuple[str, str]]:
+        """DDS GUID (16 bytes) of every reader/writer a node is known to own -> (name, namespace)."""
+        owners: dict[bytes, tuple[str, str]] = {}
+        for _, infos in self._peer_infos():
+            for i in infos:
+                for g in (*i.reader_gid_seq, *i.writer_gid_seq):
+                    owners[bytes(g.data[:16])] = (i.node_name, i.node_namespace)
+        for node in list(self.nodes):
+            key = (node.get_name(), node.get_namespace())
+            for entity in (*[s._reader for s in node._rt_subs], *[p._writer for p in node._rt_pubs]):
+                owners[bytes(entity.guid.bytes)] = key
+        return owners
 
     # -- graph queries (builtin topics)
-    def _graph(self) -> tuple[Any, ...]:
+    def _graph(self) -> _BuiltinReaders:
         with self._lock:
             if self._builtin is None:
-                pubs = BuiltinDataReader(self.participant, BuiltinTopicDcpsPublication)
-                subs = BuiltinDataReader(self.participant, BuiltinTopicDcpsSubscription)
-                alive = SampleState.Any | ViewState.Any | InstanceState.Alive
-                unread = SampleState.NotRead | ViewState.Any | InstanceState.Any
-                self._builtin = (pubs, subs, ReadCondition(pubs, alive), ReadCondition(subs, alive),
-                                 ReadCondition(pubs, unread), ReadCondition(subs, unread))
+                self._builtin = _BuiltinReaders(self.participant)
             return self._builtin
+
+    def _mark_graph_read(self) -> None:
+        builtin = self._graph()
+        with self._lock:
+            for reader, unread in builtin.unread_pairs():
+                reader.read(N=100000, condition=unread)
+        self._take_discovery()
+
+    def participant_guids(self) -> set[bytes]:
+        """16-byte GUIDs of the live participants of the domain (this one included)."""
+        b = self._graph()
+        with self._lock:
+            b.participants.read(N=100000, condition=b.unread_participants)
+            return {bytes(p.key.bytes) for p in b.participants.read(N=100000, condition=b.alive_participants)}
+
+    def _departed_guids(self) -> set[bytes]:
+        """GUIDs of the participants that left since the last call (their builtin samples are taken)."""
+        b = self._graph()
+        with self._lock:
+            return {bytes(p.key.bytes) for p in b.participants.take(N=100000, condition=b.gone_participants)}
 
     def endpoints(self, kind: str) -> list[Any]:
         """Alive DCPSPublication (``kind="pub"``) or DCPSSubscription samples of the whole domain."""
-        pubs, subs, alive_p, alive_s, unread_p, unread_s = self._graph()
-        reader, alive, unread = (pubs, alive_p, unread_p) if kind == "pub" else (subs, alive_s, unread_s)
+        b = self._graph()
+        reader, alive, unread = ((b.pubs, b.alive_pubs, b.unread_pubs) if kind == "pub"
+                                 else (b.subs, b.alive_subs, b.unread_subs))
         with self._lock:
             reader.read(N=100000, condition=unread)  # mark everything read: resets the unread condition
             return reader.read(N=100000, condition=alive)
 
     def wait_for_graph(self, predicate: Callable[[], bool], timeout_sec: float | None) -> bool:
-        """Block until ``predicate()`` holds, re-evaluating it on every discovery event."""
-        pubs, subs, _, _, unread_p, unread_s = self._graph()
+        """Block until ``predicate()`` holds, re-evaluating it on every discovery event
+        (DDS endpoints and participants, ``ros_discovery_info`` samples).
+
+        Waits are sliced to 0.1 s, within which a shutdown (signal) ends the wait (False).  The
+        context's guard condition is not waited on: wake-ups for executors would keep it
+        triggered for a caller that does not spin.
+        """
+        b = self._graph()
+        conditions = (b.unread_pubs, b.unread_subs, b.unread_participants, self._discovery_cond)
         ws = WaitSet(self.participant)
-        ws.attach(unread_p)
-        ws.attach(unread_s)
-        ws.attach(self.guard)
+        for cond in conditions:
+            ws.attach(cond)
         end = None if timeout_sec is None else time.monotonic_ns() + int(timeout_sec * 1e9)
         try:
             while self.ok():
+                self._mark_graph_read()  # the conditions above fire again only on new events
                 if predicate():
                     return True
                 now = time.monotonic_ns()
@@ -226,7 +349,7 @@ class Context:
                 ws.wait(_MAX_WAIT_NS if end is None else min(_MAX_WAIT_NS, end - now))
             return False
         finally:
-            for cond in (unread_p, unread_s, self.guard):
+            for cond in conditions:
                 try:
                     ws.detach(cond)
                 except DDSException:

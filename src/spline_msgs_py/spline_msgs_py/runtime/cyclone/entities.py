@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any, Callable
 from cyclonedds._clayer import ddspy_take, ddspy_write
 from cyclonedds.core import DDSException, Listener, ReadCondition
 from cyclonedds.pub import DataWriter
+from cyclonedds.util import duration
 from cyclonedds.sub import DataReader
 
 from spline_msgs_py.convert import clock_message_cdr, float64_multiarray_cdr
@@ -16,6 +17,7 @@ from spline_msgs_py.msg import idl as _idl
 from spline_msgs_py.topics import QosProfile
 
 from .context import _ANY_SAMPLE, _delete_entity, cyclone_qos
+from .graph import endpoint_user_data
 
 if TYPE_CHECKING:
     from .node import Node
@@ -44,7 +46,10 @@ def _wait_matched(entity: "Publisher | Subscription", count: int, timeout_sec: f
 
 
 class Publisher:
-    """A DataWriter on ``rt/<topic>``; create with :meth:`Node.create_publisher`."""
+    """A DataWriter on ``rt/<topic>``; create with :meth:`Node.create_publisher`.
+
+    Its USER_DATA carries the type hash (``typehash=RIHS01_...;``), as rmw's writers do.
+    """
 
     def __init__(self, node: "Node", msg_type: type, topic: str, profile: QosProfile) -> None:
         self.msg_type = msg_type
@@ -55,7 +60,8 @@ class Publisher:
         self._matched = 0
         listener = Listener(on_publication_matched=self._on_matched)
         dds_topic = node._rt_ctx.topic("rt" + topic, msg_type)
-        self._writer = DataWriter(node._rt_ctx.participant, dds_topic, qos=cyclone_qos(profile), listener=listener)
+        qos = cyclone_qos(profile, user_data=endpoint_user_data(msg_type))  # typehash=RIHS01_...;
+        self._writer = DataWriter(node._rt_ctx.participant, dds_topic, qos=qos, listener=listener)
         self._ref = self._writer._ref
         # Float64MultiArray and Clock objects: convert's direct serializers (~2 us instead of ~15-20 us)
         self._fast = {_idl.Float64MultiArray: float64_multiarray_cdr, _idl.Clock: clock_message_cdr}.get(msg_type)
@@ -84,6 +90,14 @@ class Publisher:
         if ret < 0:
             raise DDSException(ret, f"publish on {self.topic_name!r}")
 
+    def flush(self, timeout_sec: float = 1.0) -> bool:
+        """Block until every reliable reader acknowledged what was published (or the timeout);
+        a node calls it after its last sample, before the writer is deleted."""
+        try:
+            return bool(self._writer.wait_for_acks(duration(nanoseconds=int(timeout_sec * 1e9))))
+        except DDSException:
+            return False
+
     def get_subscription_count(self) -> int:
         """Number of matched subscriptions (readers whose QoS is compatible)."""
         return self._matched
@@ -100,7 +114,10 @@ class Publisher:
 
 
 class Subscription:
-    """A DataReader on ``rt/<topic>``; create with :meth:`Node.create_subscription`."""
+    """A DataReader on ``rt/<topic>``; create with :meth:`Node.create_subscription`.
+
+    Its USER_DATA carries the type hash (``typehash=RIHS01_...;``), as rmw's readers do.
+    """
 
     def __init__(self, node: "Node", msg_type: type, topic: str, callback: Callable[[Any], Any],
                  profile: QosProfile, raw: bool) -> None:
@@ -114,7 +131,8 @@ class Subscription:
         self._matched = 0
         listener = Listener(on_subscription_matched=self._on_matched)
         dds_topic = node._rt_ctx.topic("rt" + topic, msg_type)
-        self._reader = DataReader(node._rt_ctx.participant, dds_topic, qos=cyclone_qos(profile), listener=listener)
+        qos = cyclone_qos(profile, user_data=endpoint_user_data(msg_type))  # typehash=RIHS01_...;
+        self._reader = DataReader(node._rt_ctx.participant, dds_topic, qos=qos, listener=listener)
         self._reader_ref = self._reader._ref
         self._cond = ReadCondition(self._reader, _ANY_SAMPLE)
         self._deserialize = msg_type.deserialize

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any, Callable, Iterable, Sequence
 
 from spline_msgs_py import msg as _msg
-from spline_msgs_py.topics import CLOCK_TOPIC, DEFAULT, TOPICS, QosProfile
+from spline_msgs_py.topics import CLOCK_READER, CLOCK_TOPIC, DEFAULT, TOPICS, QosProfile
 
 from .. import _log
 from ..arguments import ParamEntry, overrides_for_node, parse_ros_args
@@ -13,6 +13,7 @@ from ..errors import TopicMismatch
 from ..parameters import Parameter, SetParametersResult
 from .context import Context, _as_profile, _require_context
 from .entities import Publisher, Subscription, Timer
+from .graph import TopicEndpointInfo
 from .node_parameters import ParametersMixin
 
 __all__ = ["Node"]
@@ -75,8 +76,10 @@ class Node(ParametersMixin):
         ctx.nodes.append(self)
         use_sim_time = self.declare_parameter("use_sim_time", False, "follow /clock instead of the system clock")
         if use_sim_time.value:
+            # as rclpy's TimeSource: best-effort, keep-last 1 (hears `ros2 bag play --clock` too);
+            # time is 0 until the first /clock sample
             self._rt_clock._sim_ns = 0
-            self.create_subscription(CLOCK_TOPIC.msg_type, CLOCK_TOPIC.name, self._on_clock, CLOCK_TOPIC.qos)
+            self.create_subscription(CLOCK_TOPIC.msg_type, CLOCK_TOPIC.name, self._on_clock, CLOCK_READER)
         ctx.publish_graph()
 
     # -- identity
@@ -123,7 +126,7 @@ class Node(ParametersMixin):
                 return self.resolve_topic_name(dst, only_expand=True)
         return name
 
-    def _profile_for(self, msg_type: type, topic: str, resolved: str, qos: Any) -> QosProfile:
+    def _profile_for(self, msg_type: type, topic: str, resolved: str, qos: Any, endpoint: str) -> QosProfile:
         if not hasattr(msg_type, "__idl_typename__"):
             raise TypeError(f"msg_type {msg_type!r} is not a spline_msgs_py.msg message class")
         profile = _as_profile(qos)
@@ -134,10 +137,13 @@ class Node(ParametersMixin):
         if type_name_ != spec.msg_type_name:
             raise TopicMismatch(f"topic {spec.name!r} carries {spec.msg_type_name}, not {type_name_} "
                                 f"(spline_msgs_py.topics)")
-        if profile is not None and (profile.reliability, profile.durability) != (spec.qos.reliability, spec.qos.durability):
+        if profile is not None and not spec.accepts(profile, endpoint):
             # reliability and durability decide whether endpoints match; history/depth are local
             # (a recorder may keep a deeper reader history), so only those two must agree
-            raise TopicMismatch(f"topic {spec.name!r} must use QoS {spec.qos} (spline_msgs_py.topics), got {profile}")
+            # (a best-effort reader where the spec allows it: /clock)
+            extra = " or a best-effort reader" if spec.best_effort_readers and endpoint == "subscription" else ""
+            raise TopicMismatch(f"topic {spec.name!r} must use QoS {spec.qos}{extra} (spline_msgs_py.topics), "
+                                f"got {profile}")
         return profile if profile is not None else spec.qos
 
     # -- entities
@@ -150,7 +156,8 @@ class Node(ParametersMixin):
             If ``topic`` is in :data:`spline_msgs_py.topics.TOPICS` with another type or QoS.
         """
         resolved = self.resolve_topic_name(topic)
-        pub = Publisher(self, msg_type, resolved, self._profile_for(msg_type, topic, resolved, qos_profile))
+        profile = self._profile_for(msg_type, topic, resolved, qos_profile, "publisher")
+        pub = Publisher(self, msg_type, resolved, profile)
         self._rt_pubs.append(pub)
         self._changed()
         return pub
@@ -165,7 +172,7 @@ class Node(ParametersMixin):
         """
         resolved = self.resolve_topic_name(topic)
         sub = Subscription(self, msg_type, resolved, callback,
-                           self._profile_for(msg_type, topic, resolved, qos_profile), raw)
+                           self._profile_for(msg_type, topic, resolved, qos_profile, "subscription"), raw)
         self._rt_subs.append(sub)
         self._changed()
         return sub
@@ -265,6 +272,45 @@ class Node(ParametersMixin):
             return ((publishers <= 0 or self.count_publishers(topic) >= publishers)
                     and (subscribers <= 0 or self.count_subscribers(topic) >= subscribers))
         return self._rt_ctx.wait_for_graph(satisfied, timeout_sec)
+
+    def get_node_names_and_namespaces(self) -> list[tuple[str, str]]:
+        """``[(name, namespace), ...]`` of every node in the domain, this process's included.
+
+        Other processes' nodes are known from their ``ros_discovery_info`` samples (rmw's
+        nodes and the adapter's alike), as ``rclpy`` knows them.
+        """
+        return self._rt_ctx.node_names_and_namespaces()
+
+    def get_node_names(self) -> list[str]:
+        """Names of every node in the domain (see :meth:`get_node_names_and_namespaces`)."""
+        return [name for name, _ in self.get_node_names_and_namespaces()]
+
+    def wait_for_node(self, fully_qualified_node_name: str, timeout: float | None = None) -> bool:
+        """Block until a node ``/ns/name`` is in the graph (re-checked on discovery events); False on timeout."""
+        fqn = "/" + fully_qualified_node_name.lstrip("/")
+
+        def present() -> bool:
+            return any((ns.rstrip("/") + "/" + name) == fqn for name, ns in self.get_node_names_and_namespaces())
+        return self._rt_ctx.wait_for_graph(present, timeout)
+
+    def wait_for_graph(self, predicate: Callable[[], bool], timeout_sec: float | None = None) -> bool:
+        """Block until ``predicate()`` holds, re-evaluated on every discovery event; False on timeout/shutdown."""
+        return self._rt_ctx.wait_for_graph(predicate, timeout_sec)
+
+    def get_publishers_info_by_topic(self, topic_name: str, no_mangle: bool = False) -> list[TopicEndpointInfo]:
+        """Every writer on ``topic_name`` in the domain, with node, type, type hash, GUID and QoS."""
+        return self._endpoint_infos(topic_name, no_mangle, "pub")
+
+    def get_subscriptions_info_by_topic(self, topic_name: str, no_mangle: bool = False) -> list[TopicEndpointInfo]:
+        """Every reader on ``topic_name`` in the domain, with node, type, type hash, GUID and QoS."""
+        return self._endpoint_infos(topic_name, no_mangle, "sub")
+
+    def _endpoint_infos(self, topic_name: str, no_mangle: bool, kind: str) -> list[TopicEndpointInfo]:
+        name = topic_name if no_mangle else "rt" + self.resolve_topic_name(topic_name)
+        owners = self._rt_ctx.endpoint_owners()
+        endpoint_type = "PUBLISHER" if kind == "pub" else "SUBSCRIPTION"
+        return [TopicEndpointInfo.from_builtin(e, endpoint_type, owners)
+                for e in self._rt_ctx.endpoints(kind) if e.topic_name == name]
 
     def get_topic_names_and_types(self) -> list[tuple[str, list[str]]]:
         """``[(topic, [type, ...]), ...]`` of ROS topics in the domain (from ``rt/`` DDS topics)."""
