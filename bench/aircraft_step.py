@@ -1,60 +1,39 @@
 #!/usr/bin/env python3
-"""Aircraft (Ch 6) controller: median µs per ``update`` of the compensated scenarios; metrics table.
+"""Aircraft (Ch 6) controller: µs per ``update`` of the compensated scenarios; metrics table.
 
 Run::
 
-    .venv/bin/python bench/aircraft_step.py            # timing (goal: <= 200 µs per update)
+    .venv/bin/python bench/aircraft_step.py [--repeats N] [--duration S]  # timing (goal: <= 200 µs per update)
     .venv/bin/python bench/aircraft_step.py --metrics  # ||x - x_m|| table of every aircraft scenario
     .venv/bin/python bench/aircraft_step.py --departures  # aircraft_nl_one_comp with the seed's literal choices
 
 Timing: each scenario is simulated once (which also compiles the numba kernels); the recorded
-states and references are then replayed through a fresh controller (``reset()`` then
-``update(t, dt, x, r)`` per sample, the same inputs the closed loop saw), and every call is
-timed with ``perf_counter_ns``. The plant is not part of the measurement.
+states and references are then replayed through the controller: one timed repeat is ``reset()``
+then ``update(t, dt, x, r)`` on every sample (the same inputs the closed loop saw), and its wall
+time divided by the number of updates is the cost per update. One untimed warm-up repeat comes
+first. Printed: median [min-max] and IQR over the repeats (``bench/_timing.py``). The plant is
+not part of the measurement.
 """
 from __future__ import annotations
 
 import argparse
 import copy
-import dataclasses
-import os
-import platform
-import time
+import sys
+from pathlib import Path
 
 import numpy as np
 import yaml
 
-from spline_controller.builders import build_controller, build_reference
-from spline_controller.controllers.aircraft import HAVE_NUMBA_KERNEL, aircraft_metrics
-from spline_plant.engine import evaluate_reference
-from spline_plant.scenario import list_scenarios, load_scenario, parse_scenario, scenario_path
-from spline_stack.simulate import run_scenario
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _timing import header  # noqa: E402
+from slosh_step import bench as time_updates  # noqa: E402  (replay of a recorded closed loop)
+
+from spline_controller.controllers.aircraft import HAVE_NUMBA_KERNEL, aircraft_metrics  # noqa: E402
+from spline_plant.scenario import list_scenarios, load_scenario, parse_scenario, scenario_path  # noqa: E402
+from spline_stack.simulate import run_scenario  # noqa: E402
 
 COMPENSATED = ("aircraft_nl_one_comp", "aircraft_nl_one_comp_no_veta", "aircraft_regulation",
                "aircraft_nl_all_comp", "aircraft_nl_one_exact")
-
-
-def machine() -> str:
-    return (f"{platform.node()} {platform.machine()} {os.cpu_count()} cpu, Python {platform.python_version()}, "
-            f"numpy {np.__version__}, numba kernel: {HAVE_NUMBA_KERNEL}")
-
-
-def time_updates(name: str, duration: float | None) -> tuple[float, float, int]:
-    scn = load_scenario(name)
-    if duration is not None:
-        scn = dataclasses.replace(scn, duration=duration, settle_time=min(scn.settle_time, duration / 2))
-    res = run_scenario(scn)
-    plant = scn.build_plant()
-    ctl = build_controller(scn, plant)
-    R = evaluate_reference(build_reference(scn), res.t)
-    ctl.reset()
-    ns = np.empty(len(res.t))
-    clock = time.perf_counter_ns
-    for k in range(len(res.t)):
-        t0 = clock()
-        ctl.update(float(res.t[k]), scn.dt, res.x[k], R[k])
-        ns[k] = clock() - t0
-    return float(np.median(ns)) / 1e3, float(np.percentile(ns, 99)) / 1e3, len(ns)
 
 
 #: (label, controller.params overrides, controller.params.spline overrides, plant.params overrides)
@@ -96,9 +75,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--metrics", action="store_true", help="print the ||x - x_m|| table of every aircraft scenario")
     ap.add_argument("--duration", type=float, default=20.0, help="horizon [s] of the timing runs (default 20)")
+    ap.add_argument("--repeats", type=int, default=9, help="timed repeats per scenario (default 9)")
     ap.add_argument("--departures", action="store_true", help="aircraft_nl_one_comp with the seed's literal choices")
     args = ap.parse_args()
-    print(machine())
+    header("bench/aircraft_step.py", f"numba kernel: {HAVE_NUMBA_KERNEL}")
     if args.departures:
         departures()
         return
@@ -114,14 +94,16 @@ def main() -> None:
                   f"{m['rms_state_error_settled']:.5f} | {m['max_state_error_settled']:.5f} | {sat} |")
         print(f"(rad, rad/s; 2-norm over the 5 states; settle_time {scn.settle_time} s, horizon {scn.duration} s)")
         return
-    print(f"\n## Controller update, median µs (replay of a {args.duration:g} s closed-loop run)")
-    print("| scenario | median µs | p99 µs | updates |")
-    print("|---|---|---|---|")
+    print(f"\n## Controller update: µs per call, median [min-max] over {args.repeats} repeats")
+    print(f"(one repeat = reset() then update() on every sample of a recorded {args.duration:g} s closed-loop run)")
+    print("| scenario | updates per repeat | µs per update | IQR µs | CPU µs per update |")
+    print("|---|---|---|---|---|")
     meds = []
     for name in COMPENSATED:
-        med, p99, n = time_updates(name, args.duration)
-        meds.append(med)
-        print(f"| {name} | {med:.1f} | {p99:.1f} | {n} |")
+        t, n, _ = time_updates(name, args.duration, args.repeats)
+        s = 1e6 / n
+        meds.append(t.median * s)
+        print(f"| {name} | {n} | {t.cell(s, 1)} | {t.iqr_cell(s, 1)} | {t.cpu_cell(s, 1)} |", flush=True)
     print(f"worst median {max(meds):.1f} µs (goal <= 200 µs): {'OK' if max(meds) <= 200 else 'OVER'}")
 
 

@@ -555,3 +555,271 @@ def test_kill_minus_9_writer_loses_at_most_the_last_second(tmp_path):
     before = _snapshot(directory)
     assert not recover(directory).changed  # idempotent after the repair
     assert _snapshot(directory) == before
+
+
+# ----------------------------------------------------------------------------- rosbag2 layouts
+# What rosbag2 writes, from its sources (jazzy branch unless noted):
+# rosbag2_storage/include/rosbag2_storage/yaml.hpp (convert<BagMetadata/TopicInformation/
+# TopicMetadata/FileInformation>::encode), rosbag2_storage/src/rosbag2_storage/qos.cpp
+# (convert<rclcpp::QoS>::encode, enum names from rmw_qos_*_policy_to_str from version 9),
+# rosbag2_storage_mcap/src/mcap_storage.cpp (update_metadata: record "rosbag2" with the only key
+# "serialized_metadata" = YAML::Dump of the encoded BagMetadata; create_topic: channel metadata
+# "offered_qos_profiles" = serialize_rclcpp_qos_vector(profiles) with version 9, and
+# "topic_type_hash" always), rosbag2_cpp/src/rosbag2_cpp/writers/sequential_writer.cpp
+# (update_metadata when a file is opened and before it is closed). Humble and Iron write the
+# record {"ROS_DISTRO": ...} instead; Humble's channels have no topic_type_hash.
+JAZZY_BAG_KEYS = ["version", "storage_identifier", "duration", "starting_time", "message_count",
+                  "topics_with_message_count", "compression_format", "compression_mode",
+                  "relative_file_paths", "files", "custom_data", "ros_distro"]
+HUMBLE_BAG_KEYS = JAZZY_BAG_KEYS[:10]
+TOPIC_INFO_KEYS = ["topic_metadata", "message_count"]
+JAZZY_TOPIC_KEYS = ["name", "type", "serialization_format", "offered_qos_profiles", "type_description_hash"]
+FILE_KEYS = ["path", "starting_time", "duration", "message_count"]
+QOS_KEYS = ["history", "depth", "reliability", "durability", "deadline", "lifespan", "liveliness",
+            "liveliness_lease_duration", "avoid_ros_namespace_conventions"]
+RMW_NAMES = {  # rmw/src/qos_string_conversions.c, plus "unknown" (rosbag2 qos.cpp)
+    "history": {"system_default", "keep_last", "keep_all", "unknown"},
+    "reliability": {"system_default", "reliable", "best_effort", "best_available", "unknown"},
+    "durability": {"system_default", "transient_local", "volatile", "best_available", "unknown"},
+    "liveliness": {"system_default", "automatic", "manual_by_topic", "best_available", "unknown"},
+}
+
+
+def _is_uint(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+
+
+def _jazzy_decode_qos(profiles: Any, version: int) -> list[dict[str, Any]]:
+    """convert<std::vector<rclcpp::QoS>>::decode: the reads and types rosbag2 Jazzy checks."""
+    assert isinstance(profiles, list), profiles
+    for p in profiles:
+        assert list(p) == QOS_KEYS, list(p)
+        as_numbers = _is_uint(p["history"]) and p["history"] <= 3  # rosbag2's format detection
+        assert as_numbers == (version < 9), (version, p)
+        for field, names in RMW_NAMES.items():
+            assert (_is_uint(p[field]) if as_numbers else p[field] in names), (field, p[field])
+        assert _is_uint(p["depth"]) and isinstance(p["avoid_ros_namespace_conventions"], bool)
+        for field in ("deadline", "lifespan", "liveliness_lease_duration"):
+            assert list(p[field]) == ["sec", "nsec"] and all(_is_uint(v) for v in p[field].values())
+    return profiles
+
+
+def _jazzy_decode(info: dict[str, Any]) -> None:
+    """Every read of rosbag2 Jazzy's convert<BagMetadata>::decode, with the types it converts to."""
+    version = info["version"]
+    assert isinstance(version, int) and isinstance(info["storage_identifier"], str)
+    assert list(info["duration"]) == ["nanoseconds"] and _is_uint(info["duration"]["nanoseconds"])
+    assert list(info["starting_time"]) == ["nanoseconds_since_epoch"]
+    assert _is_uint(info["starting_time"]["nanoseconds_since_epoch"]) and _is_uint(info["message_count"])
+    for item in info["topics_with_message_count"]:
+        assert list(item) == TOPIC_INFO_KEYS and _is_uint(item["message_count"])
+        meta = item["topic_metadata"]
+        assert all(isinstance(meta[k], str) for k in ("name", "type", "serialization_format"))
+        qos = meta["offered_qos_profiles"]
+        if version >= 9:
+            _jazzy_decode_qos(qos, version)
+        else:  # a string; to_rclcpp_qos_vector("") is no profile
+            assert isinstance(qos, str)
+            _jazzy_decode_qos(yaml.safe_load(qos) if qos else [], version)
+        if version >= 7:
+            assert isinstance(meta["type_description_hash"], str)
+    assert all(isinstance(p, str) for p in info["relative_file_paths"])
+    assert isinstance(info["compression_format"], str) and isinstance(info["compression_mode"], str)
+    for f in info["files"]:
+        assert list(f) == FILE_KEYS and isinstance(f["path"], str) and _is_uint(f["message_count"])
+        assert _is_uint(f["starting_time"]["nanoseconds_since_epoch"]) and _is_uint(f["duration"]["nanoseconds"])
+    if version >= 6:  # a null node iterates as an empty map
+        custom = info["custom_data"]
+        assert custom is None or all(isinstance(k, str) and isinstance(v, str) for k, v in custom.items())
+    if version >= 8:
+        assert isinstance(info["ros_distro"], str)
+
+
+def _rosbag2_records(path: Path) -> list[dict[str, str]]:
+    with open(path, "rb") as stream:
+        return [dict(m.metadata) for m in make_reader(stream).iter_metadata() if m.name == "rosbag2"]
+
+
+def _channels(path: Path) -> dict[str, dict[str, str]]:
+    with open(path, "rb") as stream:
+        return {c.topic: dict(c.metadata) for c in make_reader(stream).get_summary().channels.values()}
+
+
+def test_v9_metadata_yaml_has_the_fields_of_jazzys_encoder_in_its_order(round_trip_bag):
+    directory, _ = round_trip_bag
+    info = _metadata(directory)
+    assert list(info) == JAZZY_BAG_KEYS
+    _jazzy_decode(info)
+    for item in info["topics_with_message_count"]:
+        assert list(item) == TOPIC_INFO_KEYS and list(item["topic_metadata"]) == JAZZY_TOPIC_KEYS
+    assert [list(f) for f in info["files"]] == [FILE_KEYS] * len(info["files"])
+    qos = {t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"][0]
+           for t in info["topics_with_message_count"]}
+    assert (qos["/clock"]["reliability"], qos["/plant/state"]["reliability"]) == ("best_effort", "reliable")
+    # an empty custom_data is written as yaml-cpp writes a null node
+    empty = directory.parent / "no_custom_data"
+    with BagWriter(empty, rosbag2_version=9):
+        pass
+    assert "\n  custom_data: ~\n" in (empty / "metadata.yaml").read_text()
+    assert _metadata(empty)["topics_with_message_count"] == []
+
+
+def test_v9_files_embed_jazzys_serialized_metadata_record(round_trip_bag):
+    directory, _ = round_trip_bag
+    info = _metadata(directory)
+    names = info["relative_file_paths"]
+    assert len(names) >= 4
+    for i, name in enumerate(names):
+        records = _rosbag2_records(directory / name)
+        # one when the file is opened, one when it is closed; only the key Jazzy writes
+        assert [list(r) for r in records] == [["serialized_metadata"], ["serialized_metadata"]], name
+        opened, closed = (yaml.safe_load(r["serialized_metadata"]) for r in records)
+        for embedded in (opened, closed):
+            assert "rosbag2_bagfile_information" not in embedded and list(embedded) == JAZZY_BAG_KEYS
+            _jazzy_decode(embedded)
+            assert (embedded["version"], embedded["ros_distro"]) == (9, "jazzy")
+            assert embedded["custom_data"] == info["custom_data"]
+        # opened: the files so far plus this one, still empty; closed: this file counted
+        assert opened["relative_file_paths"] == names[:i + 1]
+        assert opened["files"][:i] == info["files"][:i] and opened["files"][i]["message_count"] == 0
+        assert closed["files"] == info["files"][:i + 1]
+        assert closed["message_count"] == sum(f["message_count"] for f in info["files"][:i + 1])
+        counts = {t["topic_metadata"]["name"]: t["message_count"] for t in closed["topics_with_message_count"]}
+        assert sum(counts.values()) == closed["message_count"]
+    # the record closing the last file is metadata.yaml itself
+    assert yaml.safe_load(_rosbag2_records(directory / names[-1])[-1]["serialized_metadata"]) == info
+
+
+def test_v9_channel_metadata_is_jazzys_qos_string_and_type_hash(round_trip_bag):
+    directory, _ = round_trip_bag
+    info = _metadata(directory)
+    listed = {t["topic_metadata"]["name"]: t["topic_metadata"] for t in info["topics_with_message_count"]}
+    for name in info["relative_file_paths"]:
+        for topic, meta in _channels(directory / name).items():
+            assert sorted(meta) == ["offered_qos_profiles", "topic_type_hash"]
+            assert isinstance(meta["offered_qos_profiles"], str)  # channel metadata is text
+            assert yaml.safe_load(meta["offered_qos_profiles"]) == listed[topic]["offered_qos_profiles"]
+            assert meta["topic_type_hash"] == listed[topic]["type_description_hash"]
+            assert meta["topic_type_hash"] == STORE_JAZZY.hash_rihs01(listed[topic]["type"])
+    with RosbagsReader(directory) as reader:  # rosbags reads the v9 list and the hash
+        for c in reader.connections:
+            assert c.digest == listed[c.topic]["type_description_hash"]
+            want = listed[c.topic]["offered_qos_profiles"][0]
+            got = c.ext.offered_qos_profiles[0]
+            assert (got.reliability.name.lower(), got.durability.name.lower(), got.history.name.lower(),
+                    got.depth) == (want["reliability"], want["durability"], want["history"], want["depth"])
+
+
+@pytest.mark.parametrize("version, distro", [(5, "humble"), (8, "iron")])
+def test_v5_and_v8_bags_have_humbles_and_irons_layout_and_distro_record(tmp_path, version, distro):
+    directory = tmp_path / f"v{version}"
+    written = _write_round_trip_bag(directory, version=version)
+    info = _metadata(directory)
+    assert list(info) == (HUMBLE_BAG_KEYS if version == 5 else JAZZY_BAG_KEYS)
+    _jazzy_decode(info)  # Jazzy reads the older versions too
+    topic_keys = JAZZY_TOPIC_KEYS if version >= 7 else JAZZY_TOPIC_KEYS[:4]
+    for item in info["topics_with_message_count"]:
+        assert list(item["topic_metadata"]) == topic_keys
+    if version == 8:
+        assert info["ros_distro"] == distro and info["custom_data"]["scenario"] == "round_trip"
+    for name in info["relative_file_paths"]:
+        assert _rosbag2_records(directory / name) == [{"ROS_DISTRO": distro}]
+        for meta in _channels(directory / name).values():
+            assert sorted(meta) == (["offered_qos_profiles", "topic_type_hash"] if version >= 7
+                                    else ["offered_qos_profiles"])
+            assert isinstance(yaml.safe_load(meta["offered_qos_profiles"])[0]["history"], int)
+    with RosbagsReader(directory) as reader:
+        assert {c.topic: c.msgcount for c in reader.connections} == Counter(m["topic"] for m in written)
+
+
+def test_recover_takes_version_distro_and_custom_data_from_a_rosbag2_record(tmp_path):
+    # a bag as rosbag2 Jazzy leaves it after a crash: no metadata.yaml, no spline_stack records
+    from mcap.writer import Writer
+
+    from spline_msgs_py.bag.metadata import serialize_metadata
+
+    directory = tmp_path / "jazzy_crash"
+    directory.mkdir()
+    embedded = {"rosbag2_bagfile_information": {
+        "version": 9, "storage_identifier": "mcap", "duration": {"nanoseconds": 0},
+        "starting_time": {"nanoseconds_since_epoch": 0}, "message_count": 0, "topics_with_message_count": [],
+        "compression_format": "", "compression_mode": "", "relative_file_paths": ["jazzy_crash_0.mcap"],
+        "files": [], "custom_data": {"operator": "ada", "run": "7"}, "ros_distro": "rolling"}}
+    with open(directory / "jazzy_crash_0.mcap", "wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="ros2", library="rosbag2")
+        writer.add_metadata("rosbag2", {"serialized_metadata": serialize_metadata(embedded)})
+        schema = writer.register_schema(STRING, "ros2msg", ros2msg_schema(STRING).encode())
+        channel = writer.register_channel("/chatter", "cdr", schema, {"offered_qos_profiles": "",
+                                                                     "topic_type_hash": ""})
+        for k in range(3):
+            writer.add_message(channel, T0 + k, _string(f"hello {k}"), T0 + k, k)
+        writer.finish()
+    recover(directory)
+    info = _metadata(directory)
+    assert (info["version"], info["ros_distro"]) == (9, "rolling")
+    assert info["custom_data"] == {"operator": "ada", "run": "7"} and info["message_count"] == 3
+
+
+# ----------------------------------------------------------------------------- recorder node
+def _recorder(bag: Path, *ros_args: str) -> subprocess.Popen[str]:
+    from procs import isolated_env
+
+    return subprocess.Popen(
+        [sys.executable, "-m", "spline_stack.nodes.recorder_node", "--ros-args", "-p", f"bag:={bag}", *ros_args],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=isolated_env())
+
+
+@pytest.mark.parametrize("version", [5, 9])
+def test_recorder_node_writes_the_rosbag2_version_parameter(tmp_path, version):
+    bag = tmp_path / f"rec{version}"
+    proc = _recorder(bag, "-p", f"rosbag2_version:={version}")
+    try:
+        assert proc.stdout is not None
+        deadline = time.monotonic() + 90
+        line = ""
+        while not line.startswith("READY") and time.monotonic() < deadline:
+            ready, _, _ = select.select([proc.stdout], [], [], 1.0)
+            line = proc.stdout.readline() if ready else line
+            assert proc.poll() is None or line.startswith("READY"), proc.stderr.read() if proc.stderr else ""
+        assert line.startswith("READY"), "recorder did not start"
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    info = _metadata(bag)
+    assert info["version"] == version
+    _jazzy_decode(info)
+    record = _rosbag2_records(bag / info["relative_file_paths"][0])
+    if version == 5:
+        assert list(info) == HUMBLE_BAG_KEYS and record == [{"ROS_DISTRO": "humble"}]
+        assert all(isinstance(t["topic_metadata"]["offered_qos_profiles"], str)
+                   for t in info["topics_with_message_count"])
+        with RosbagsReader(bag) as reader:  # the Humble form is what older readers parse
+            assert {c.topic for c in reader.connections} == {t["topic_metadata"]["name"]
+                                                            for t in info["topics_with_message_count"]}
+    else:
+        assert list(info) == JAZZY_BAG_KEYS and [list(r) for r in record] == [["serialized_metadata"]] * 2
+        from spline_msgs_py import topics
+
+        hashes = {t["topic_metadata"]["type"]: t["topic_metadata"]["type_description_hash"]
+                  for t in info["topics_with_message_count"]}
+        assert set(hashes) == {s.msg_type_name for s in topics.TOPICS.values()}
+        assert all(h == STORE_JAZZY.hash_rihs01(n) for n, h in hashes.items())
+
+
+@pytest.mark.parametrize("value, must_contain", [
+    ("7", ["rosbag2_version", "7", "(5, 8, 9)"]),
+    ("9.0", ["rosbag2_version", "expected integer"]),
+    ("nine", ["rosbag2_version", "expected integer"]),
+])
+def test_recorder_node_rejects_a_bad_rosbag2_version_at_start_up(tmp_path, value, must_contain):
+    bag = tmp_path / "bad"
+    proc = _recorder(bag, "-p", f"rosbag2_version:={value}")
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 2 and "Traceback" not in err, err
+    for text in must_contain:
+        assert text in err, (text, err)
+    assert not bag.exists()  # nothing written before the check

@@ -71,11 +71,11 @@ def test_mixed_lockstep_stack_equals_in_process(tmp_path, plant_side, controller
 @pytest.mark.parametrize("plant_side,controller_side", DIRECTIONS)
 def test_mixed_realtime_stack_keeps_its_rate_and_answers_every_state(tmp_path, plant_side, controller_side):
     bag = tmp_path / "rt"
-    res = launch("intro_spline_adaptive", mode="realtime", duration=2.0, rate_hz=200.0, bag=bag,
+    res = launch("intro_spline_adaptive", mode="realtime", duration=1.0, rate_hz=200.0, bag=bag,
                  backend=_split(plant_side, controller_side))
     assert res["returncodes"] == {"recorder": 0, "reference": 0, "controller": 0, "plant": 0}, res["failed"]
     plant = res["plant"]
-    assert plant["steps"] == 400 and plant["safe_steps"] == 0
+    assert plant["steps"] == 1000 and plant["safe_steps"] == 0  # 1 s of simulated time at dt = 1 ms
     # the controller answered (nearly) every state on time across the vendor boundary; misses
     # are a load figure (bench/loop.py), here only: the loop is not starved
     assert plant["deadline_misses"] <= 0.1 * plant["steps"]

@@ -31,11 +31,14 @@ from spline_msgs_py.runtime.errors import ArgumentError, ParamsFileError  # noqa
 
 def _start_pair(topic: str, count: int, *, kind: str = "array", raw: bool = False, period: str = "0.001",
                 talker_backend: str = "cyclone", listener_backend: str = "cyclone"):
+    # histories hold the whole run: with reliable keep-last, a reader the host stalls for longer than
+    # its depth loses samples by design, and this test is about delivery and exact values
     env = isolated_env()
-    listener = NodeProcess("rt_listener.py", "--topic", topic, "--count", str(count), "--kind", kind,
+    depth = str(max(100, 2 * count))
+    listener = NodeProcess("rt_listener.py", "--topic", topic, "--count", str(count), "--kind", kind, "--depth", depth,
                            *(["--raw"] if raw else []), env=dict(env, SPLINE_STACK_BACKEND=listener_backend))
     talker = NodeProcess("rt_talker.py", "--topic", topic, "--count", str(count), "--kind", kind,
-                         "--period", period, env=dict(env, SPLINE_STACK_BACKEND=talker_backend))
+                         "--period", period, "--depth", depth, env=dict(env, SPLINE_STACK_BACKEND=talker_backend))
     listener.expect("READY")
     talker.expect("READY")
     return talker, listener
@@ -45,7 +48,7 @@ def _start_pair(topic: str, count: int, *, kind: str = "array", raw: bool = Fals
 @pytest.mark.parametrize("talker_backend,listener_backend", [
     ("cyclone", "cyclone"), ("rclpy", "rclpy"), ("rclpy", "cyclone"), ("cyclone", "rclpy")])
 def test_talker_to_listener_delivers_every_sample_in_order_with_exact_values(talker_backend, listener_backend):
-    n = 500  # 0.5 s at 1 kHz through ROS-default reliable QoS (depth 100 for a loaded CI host)
+    n = 500  # 0.5 s at 1 kHz through ROS-default reliable QoS (reliable, volatile)
     talker, listener = _start_pair("/test/chatter", n, talker_backend=talker_backend,
                                    listener_backend=listener_backend)
     with talker, listener:

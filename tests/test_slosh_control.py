@@ -104,13 +104,42 @@ def test_slosh_siso_seed_sin_learns_nothing_and_is_beaten_by_the_sliding_design(
     assert a > 0.5 * (2 * math.pi / 180) / math.sqrt(2)   # error of the order of the reference itself
 
 
-def test_slosh_siso_sin_is_converged_in_dt():
-    """10 ms (the scenarios' rate) and 2 ms give the same settled error within 30 %."""
-    out = []
-    for dt in (0.01, 0.002):
-        scn = dataclasses.replace(load_scenario("slosh_siso_sin"), dt=dt, duration=40.0, settle_time=20.0)
-        out.append(_run(scn)[0]["rms_e_settled"][0])
-    assert abs(out[0] - out[1]) < 0.3 * out[1], out
+def test_slosh_siso_sin_sampled_loop_converges_at_first_order_in_dt():
+    """Refinement in the control period h: the differences between runs at h, h/2, h/4 halve.
+
+    Expected order p = 1. At t_k = k h the controller computes u_k from x_k and holds it over
+    the period (zero-order hold), and every adaptive law is one explicit-Euler step per
+    sample; both are consistent one-step methods of order 1 for the continuous-time closed
+    loop (local error O(h^2): over one period the held u_k differs from the continuous
+    feedback by O(h), and Euler's local error is O(h^2)). The plant's RK4 step adds only
+    O(h^4). The loop is smooth along this run (tanh boundary layer, no saturation, no damped
+    allocation, no skipped adaptation: asserted below), so the sampled trajectory expands as
+    x_h(t) = x(t) + h c(t) + O(h^2), and D(h) = max_k |x_h(t_k) - x_{h/2}(t_k)| = h |c| / 2
+    + O(h^2): D(h) / D(h/2) = 2^p + O(h) = 2 + O(h), closer to 2 as h shrinks. Richardson:
+    the scenario's own 10 ms run is off the h -> 0 loop by about D(10 ms) / (2^p - 1).
+    """
+    T = 20.0
+    hs = (0.02, 0.01, 0.005, 0.0025)
+    x, e = {}, {}
+    for h in hs:
+        scn = dataclasses.replace(load_scenario("slosh_siso_sin"), dt=h, duration=T, settle_time=T / 2)
+        _, ctl, res = _run(scn)
+        d = ctl.diagnostics()
+        assert d["saturated"] == 0 and d["singular_allocation"] == 0 and d["adapt_skipped"] == 0
+        step = int(round(hs[0] / h))  # compare on the coarsest grid t_k = k * 0.02
+        x[h], e[h] = res.x[::step], res.e[::step, 0]
+    D = {a: np.max(np.abs(x[a] - x[b]), axis=0) for a, b in zip(hs, hs[1:])}  # per state
+    dev = []
+    for a, b in zip(hs, hs[1:-1]):
+        ratio = D[a] / D[b]
+        np.testing.assert_allclose(ratio, 2.0 ** 1, atol=0.1, err_msg=f"h={a}: {ratio}")
+        dev.append(np.max(np.abs(ratio - 2.0)))
+    assert dev[1] < 0.75 * dev[0], dev  # the ratio approaches 2 as h shrinks
+    # the scenario's dt = 10 ms: its extrapolated discretisation error in e is < 10 % of the
+    # settled tracking error (measured here: 5 %)
+    err_10ms = np.max(np.abs(e[0.01] - e[0.005])) / (2.0 ** 1 - 1.0)
+    settled = np.max(np.abs(e[0.005][len(e[0.005]) // 2:]))
+    assert err_10ms < 0.1 * settled, (err_10ms, settled)
 
 
 # ----------------------------------------------------------------------------- bank

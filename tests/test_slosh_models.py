@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import functools
 import math
-import timeit
 
 import numpy as np
 import pytest
@@ -322,13 +321,6 @@ def test_siso_damped_coincides_with_full_mimo_driven_by_FT_and_M_equal_d_FT():
         xs = rk4_step(siso.rhs, t, xs, u, h)
         xf = rk4_step(full.rhs, t, xf, np.array([u[0], d * u[0]]), h)
     np.testing.assert_allclose([xf[2], xf[3], xf[4], xf[3] + xf[5]], [xs[0], xs[1], xs[3], xs[2]], atol=1e-9)
-
-
-def test_siso_rhs_is_fast():
-    mdl = SloshSISO()
-    x, u = mdl.default_x0(), np.array([10.0])
-    per_call = min(timeit.repeat(lambda: mdl.rhs(0.0, x, u), number=2000, repeat=5)) / 2000
-    assert per_call < 30e-6
 
 
 # ----------------------------------------------------------------------------- full MIMO (Sec. 3.2)

@@ -231,42 +231,71 @@ def _bad_messages_run(launcher, bag, scn, lay, kind):
 
 
 def test_plant_applies_safe_command_when_controller_dies_and_resumes_with_a_new_one(tmp_path):
+    # 200 Hz wall rate (sample time dt = 1 ms): a reader's keep-last-10 history then bridges a
+    # 50 ms stall of a process, so on a loaded 2-core machine every sample still gets its command
+    rate = 200.0
     bag = tmp_path / "death"
     events = {}
 
     def chaos(procs):
         def run():
-            obs = observer("/diagnostics", "/controller/command:50")
+            plant_proc = next(p for p in procs if p.name == "plant")
+            obs = None
             try:
+                obs = observer("/diagnostics", "/controller/command:50")
                 first = obs.wait_for(lambda e: e.get("topic") == "/controller/command" and e["n"] > 200)
                 ctl = next(p for p in procs if p.name == "controller")
                 ctl.proc.kill()  # kill -9
                 events["killed"] = True
-                obs.wait_for(lambda e: e.get("node") == "plant" and e["diag"]["safe_steps"] > 0
-                             and e["level"] == ERROR)  # the plant reports the safe command as ERROR
+                # the plant reports the safe command as ERROR (a status stamped after the kill)
+                safe = obs.wait_for(lambda e: e.get("node") == "plant" and e["t"] > first["t"]
+                                    and e["diag"]["safe_command_active"] == 1 and e["level"] == ERROR)
                 new = NodeProcess.start("controller", {
                     "scenario": str(Path(load_scenario(SCN).source).resolve()), "mode": "realtime",
-                    "duration": 6.0, "rate_hz": 1000.0}, dict(os.environ), None)
+                    "duration": 120.0, "rate_hz": rate}, dict(os.environ), None)
                 procs.insert(2, new)
-                # event: commands flow again (the observer's count goes on past the old one)
-                obs.wait_for(lambda e: e.get("topic") == "/controller/command" and e["n"] > first["n"] + 100)
-                events["resumed"] = True
+                # event: the new controller took over, the plant left the safe command ...
+                back = obs.wait_for(lambda e: e.get("node") == "plant" and e["t"] > safe["t"]
+                                    and e["diag"]["safe_command_active"] == 0, timeout=120.0)
+                events["resumed"] = (back["t"], back["diag"]["safe_steps"])
+                # ... and its commands cover 1.2 s of sample time after that
+                obs.wait_for(lambda e: e.get("topic") == "/controller/command" and e["t"] >= back["t"] + 1.2)
             finally:
-                obs.stop()
+                if obs is not None:
+                    obs.stop()
+                plant_proc.proc.send_signal(signal.SIGINT)  # ends the run (also when a wait failed)
         threading.Thread(target=run, daemon=True).start()
 
-    res = launch(SCN, mode="realtime", duration=6.0, rate_hz=1000.0, bag=bag, on_started=chaos)
+    res = launch(SCN, mode="realtime", duration=120.0, rate_hz=rate, bag=bag, on_started=chaos)
     assert events.get("killed") and events.get("resumed")
     plant = res["plant"]
-    assert plant["steps"] == 6000 and plant["safe_steps"] > 0
-    # after the new controller started, commands arrive on time again: the last second is clean
+    assert res["returncodes"]["plant"] == 0 and plant["safe_steps"] > 0
     cmds = np.array([deserialize(m.data, m.type_name).data[0] for m in read_messages(bag, ["/controller/command"])])
-    assert cmds.max() >= 6.0 - 1.0
+    A = states(bag)
+    t_end = A[-1, 0]
+    assert plant["steps"] == len(A) - 1 == int(round(t_end / 0.001))
+    have = set(np.round(cmds, 9))
+    t_back, safe_back = events["resumed"]  # the plant's first status after the outage
+    assert safe_back > 0 and t_back < t_end - 1.2
+    # the last second is clean: every state sample t_k in [t_end - 1, t_end) has its own command
+    # tagged t_k ...
+    last = A[-1001:-1, 0]
+    assert len(last) == 1000 and abs(last[0] - (t_end - 1.0)) < 1e-9
+    unanswered = [round(t, 3) for t in last if round(t, 9) not in have]
+    assert not unanswered, (f"{len(unanswered)} of the last 1000 samples (t_end = {t_end:.3f}, takeover at "
+                            f"{t_back:.3f}) without a command: {unanswered[:40]}")
+    # ... and no safe step came after the new controller took over: no later plant status in the
+    # bag (each stamped with its sample time) and not the final report counts more safe steps
+    # than the outage did (late commands within command_timeout are deadline misses, a load
+    # figure that bench/loop.py reports)
+    after = [st.values for m in read_messages(bag, ["/diagnostics"])
+             for st in decode_statuses(deserialize(m.data, m.type_name))
+             if st.name == "plant" and st.stamp_ns >= round(t_back * 1e9)]
+    assert after and all(v["safe_command_active"] == 0 and v["safe_steps"] == safe_back for v in after), after
+    assert plant["safe_steps"] == safe_back
     # during the outage the plant held exactly the safe command u = 0: x_{k+1} = RK4(x_k, 0)
     from spline_plant.models import make_model
 
-    A = states(bag)
-    have = set(np.round(cmds, 9))
     plant_model = make_model("scalar_affine")
     missing = [k for k in range(len(A) - 1) if round(A[k, 0], 9) not in have]
     # the outage is the longest run of consecutive samples without a command; its first

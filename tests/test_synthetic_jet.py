@@ -54,16 +54,21 @@ def test_exact_blend_satisfies_constraints_4_8(jet: SyntheticJet) -> None:
 
 
 def test_printed_slope_0_0479_violates_a24_zero_and_is_not_a_rounding_of_1_over_21(
-    jet_printed: SyntheticJet,
+    jet: SyntheticJet, jet_printed: SyntheticJet,
 ) -> None:
     # a(24) = -0.0479*24 + 1.1429 = -0.0067, b(24) = 1.0067, a(3) = 0.9992, b(3) = 0.0008
     assert jet_printed.a(24.0) == pytest.approx(-0.0067, abs=1e-12)
     assert abs(jet_printed.a(24.0)) > 6e-3
     assert abs(jet_printed.b(24.0) - 1.0) > 6e-3
     assert abs(jet_printed.a(3.0) - 1.0) > 7e-4
-    # the exact slope rounds to 0.0476 at the printed 4 decimals, not 0.0479
-    assert round(1.0 / 21.0, 4) == 0.0476
-    assert abs(0.0479 - 1.0 / 21.0) > 5e-5
+    # At the printed 4 decimals the exact intercepts 24/21 = 1.142857 and -3/21 = -0.142857
+    # round to the printed 1.1429 and -0.1429, but the exact slopes -+1/21 = -+0.047619 round
+    # to -+0.0476: the printed -+0.0479 differ by more than half a unit of the 4th decimal.
+    a0, a1, b0, b1 = jet.params.blend_coefficients
+    a0p, a1p, b0p, b1p = jet_printed.params.blend_coefficients
+    assert round(a0, 4) == a0p and round(b0, 4) == b0p
+    assert round(a1, 4) != a1p and round(b1, 4) != b1p
+    assert abs(a1p - a1) > 5e-5 and abs(b1p - b1) > 5e-5
 
 
 # ----------------------------------------------------------------------------- f and derivatives
@@ -102,7 +107,7 @@ def test_exact_f_is_strictly_increasing_in_v_on_a_fine_grid(jet: SyntheticJet) -
     assert np.all(jet.dfdv(v[:, :-1], al) > 0)
     assert np.all(jet.dfdv(near16, al) > 0)
     assert jet.monotone
-    # ill-conditioning of the errata: df/dv -> 0 at (v=16, alpha=24)
+    # the inverse is ill-conditioned near v = 16 at high alpha: df/dv -> 0 at (v=16, alpha=24)
     assert jet.dfdv(V_MAX, 24.0) == pytest.approx(0.0, abs=1e-15)
     assert jet.dfdv(V_MAX - 1e-3, 24.0) < 1e-3
 

@@ -18,7 +18,6 @@ sigma-modification, whose leakage is kept as a lazy common scale factor (see
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -297,7 +296,7 @@ class AdaptiveSpline:
         value of the function being learnt, and
         ``theta_hat_dot = -Gamma phi epsilon / m^2``, ``m^2 = 1 + kappa phi^T phi``.
         (The seed's ``epsilon = theta_hat^T phi`` contains no measurement, so it only shrinks
-        the estimate; see the errata.)
+        the estimate; see ``docs/slosh_control.md``.)
         """
         idx, phi = self.regressor()
         if self._frozen:
@@ -377,8 +376,3 @@ class AdaptiveBound:
     def adapt(self, dt: float, s: float) -> None:
         v = self.value + dt * self.gamma * (s * math.tanh(s / self.epsilon) - self.sigma * (self.value - self.eta0))
         self.value = min(max(v, 0.0), self.upper)
-
-
-def make_fixed(fun: Callable[[float], float]) -> Callable[[ArrayLike], float]:
-    """Wrap a known function as a non-adaptive approximator (for the intro examples)."""
-    return lambda x: float(fun(float(np.asarray(x).reshape(-1)[0])))

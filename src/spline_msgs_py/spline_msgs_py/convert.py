@@ -1,4 +1,4 @@
-"""Signal convention: arrays <-> ``std_msgs/Float64MultiArray`` (decided by the lead).
+"""Signal convention: arrays <-> ``std_msgs/Float64MultiArray``.
 
 Every signal topic carries one ``Float64MultiArray`` per sample:
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 import abc
 import dataclasses
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -337,17 +337,3 @@ def simulate(
         states=plant.states, inputs=plant.inputs, outputs=plant.outputs,
         extras={key: np.array([row[key] for row in logged], dtype=float) for key in (logged[0] if logged else ())},
     )
-
-
-def finite_difference_jacobian(
-    fun: Callable[[FloatArray], FloatArray], x: Sequence[float] | FloatArray, eps: float = 1e-6
-) -> FloatArray:
-    """Central-difference Jacobian of ``fun`` at ``x`` (shape (m, n)); a test and analysis aid."""
-    x = np.asarray(x, dtype=float)
-    f0 = np.asarray(fun(x), dtype=float)
-    J = np.empty((f0.size, x.size))
-    for i in range(x.size):
-        d = np.zeros_like(x)
-        d[i] = eps * max(1.0, abs(x[i]))
-        J[:, i] = (np.asarray(fun(x + d)) - np.asarray(fun(x - d))) / (2 * d[i])
-    return J

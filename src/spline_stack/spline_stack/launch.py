@@ -5,8 +5,10 @@ Start order, each step gated on an event rather than a delay:
 1. recorder (prints ``READY recorder`` once its subscriptions exist);
 2. reference and controller (``READY`` once their publishers see the recorder and, for the
    controller, the reference publisher);
-3. plant, which publishes ``x_0`` only when ``/plant/state`` has three subscribers (controller,
-   reference, recorder) and its ``/controller/command`` subscription sees the controller.
+3. plant, which publishes ``x_0`` only when ``/plant/state`` has three subscribers, among them
+   the recorder, the controller and the reference by name (so that another subscriber, a
+   ``ros2 topic echo``, cannot start the run before the recorder listens), and its
+   ``/controller/command`` subscription sees the controller.
 
 The plant exits at the end of the run; the launcher then stops the controller and reference
 (SIGINT), and the recorder last, which finalises the bag. SIGINT to the launcher does the same
@@ -232,6 +234,7 @@ def launch(
         ref.wait_line("READY", startup_timeout)
         ctl.wait_line("READY", startup_timeout)
         plant = start("plant", {"wait_for_subscribers": 3, "wait_for_command_publishers": 1,
+                                "wait_for_nodes": ["recorder", "controller", "reference"],
                                 "startup_timeout": startup_timeout})
         print(f"RUNNING {scn.name} mode={mode} bag={bag}", file=sys.stderr, flush=True)
         if on_started is not None:

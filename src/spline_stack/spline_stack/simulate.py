@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -137,7 +136,3 @@ def simulate_to(scn: Scenario, out: Path, *, progress: bool = True) -> dict[str,
         return run_fit(scn, out)
     res = run_scenario(scn, progress=progress and scn.duration / scn.dt > 20000)
     return write_outputs(scn, res, out)
-
-
-def is_finite_metrics(m: dict[str, Any]) -> bool:
-    return all(math.isfinite(v) for k in ("rms_e", "max_abs_u") for v in m.get(k, []))

@@ -304,7 +304,7 @@ class SlidingSplineController(ControllerBase):
         self.adapt = bool(adapt)
 
         # ---- the live estimates: one bank, shared basis evaluations (the AdaptiveSpline objects
-        # are the validated templates; see estimates() / sync_templates())
+        # are the validated templates and keep their initial coefficients; see estimates())
         members: list[tuple[AdaptiveSpline, tuple[int, ...]]] = []
         self._fm: list[int] = []   # bank index of f_hat_i, or -1 (fixed)
         self._gm: list[list[int]] = []
@@ -469,13 +469,6 @@ class SlidingSplineController(ControllerBase):
         self.counters.update({"singular_allocation": 0, "saturated": 0, "adapt_skipped": 0})
 
     # ------------------------------------------------------------------ evaluation helpers
-    def features_of(self, x: FloatArray) -> list[float]:
-        """Feature values ``z`` at state ``x`` (list of floats)."""
-        xl = x.tolist()
-        if self._simple_feat:
-            return [xl[p] for p, _, _ in self._feat]
-        return [xl[p] if o < 0 else xl[p] + s * xl[o] for p, o, s in self._feat]
-
     # ------------------------------------------------------------------ allocation
     def _allocate(self, A: list[list[float]], w: list[float]) -> list[float]:
         """Damped minimum-norm solution ``y = A^T (A A^T + mu I)^-1 w`` (normalised units)."""
@@ -631,15 +624,6 @@ class SlidingSplineController(ControllerBase):
             if b is not None:
                 out[f"eta_{ch.name}"] = b.value
         return out
-
-    def sync_templates(self) -> None:
-        """Copy the live estimates into the ``f_hat`` / ``g_hat`` AdaptiveSpline objects."""
-        for i in range(len(self.channels)):
-            if self._fm[i] >= 0:
-                self.f_hat[i].theta = self.bank.theta(self._fm[i])  # type: ignore[union-attr]
-            for j, mj in enumerate(self._gm[i]):
-                if mj >= 0:
-                    self.g_hat[i][j].theta = self.bank.theta(mj)  # type: ignore[union-attr]
 
     def in_boxes(self) -> bool:
         """Every adaptive estimate inside its projection box (and every bound in ``[0, upper]``)."""

@@ -31,7 +31,10 @@ from .layout import (
 )
 from .metadata import (
     BAG_RECORD,
+    ROS_DISTRO_KEY,
+    ROSBAG2_RECORD,
     RUN_RECORD,
+    SERIALIZED_METADATA_KEY,
     SUPPORTED_VERSIONS,
     FileEntry,
     TopicEntry,
@@ -42,6 +45,7 @@ from .metadata import (
     dump_metadata,
     info_of,
     load_metadata,
+    parse_serialized_metadata,
     parse_yaml,
     topics_from_metadata,
     write_metadata,
@@ -275,15 +279,28 @@ def _repair(path: Path) -> FileStats | None:
 
 
 def _regenerate(existing: dict[str, Any] | None, stats: list[FileStats]) -> dict[str, Any]:
+    """``metadata.yaml`` from the files: settings from the old one, else rosbag2's record
+    (Jazzy's ``serialized_metadata`` / ``ROS_DISTRO``), else ``spline_stack.bag``, else defaults."""
     info = info_of(existing) if existing else {}
     bag_record: dict[str, str] = {}
     run_record: dict[str, str] | None = None
+    rosbag2_info: dict[str, Any] = {}  # the last readable serialized_metadata
+    rosbag2_distro: str | None = None
     for item in stats:
         bag_record = bag_record or item.records.get(BAG_RECORD, {})
         if run_record is None:
             run_record = item.records.get(RUN_RECORD)
+        record = item.records.get(ROSBAG2_RECORD, {})
+        if SERIALIZED_METADATA_KEY in record:
+            try:
+                rosbag2_info = parse_serialized_metadata(record[SERIALIZED_METADATA_KEY])
+            except BagFormatError:
+                pass
+        rosbag2_distro = rosbag2_distro or record.get(ROS_DISTRO_KEY) or None
 
     version = info.get("version")
+    if version not in SUPPORTED_VERSIONS:
+        version = rosbag2_info.get("version")
     if version not in SUPPORTED_VERSIONS:
         try:
             version = int(bag_record.get("rosbag2_version", "9"))
@@ -291,11 +308,17 @@ def _regenerate(existing: dict[str, Any] | None, stats: list[FileStats]) -> dict
             version = 9
         if version not in SUPPORTED_VERSIONS:
             version = 9
-    ros_distro = info.get("ros_distro") or bag_record.get("ros_distro") or default_ros_distro(
-        version
+    ros_distro = (
+        info.get("ros_distro")
+        or rosbag2_info.get("ros_distro")
+        or rosbag2_distro
+        or bag_record.get("ros_distro")
+        or default_ros_distro(version)
     )
     if "custom_data" in info:
         custom_data = info.get("custom_data") or None
+    elif "custom_data" in rosbag2_info:
+        custom_data = rosbag2_info.get("custom_data") or None
     else:
         custom_data = custom_data_from_run(decode_run_metadata(run_record or {})) or None
 

@@ -74,7 +74,8 @@ from .parameters import ParameterType, infer_type
 
 __all__ = [
     "RosArgs", "ParamEntry", "ParamTable", "parse_ros_args", "remove_ros_args", "parse_param_value",
-    "parse_param_rule", "load_params_file", "node_pattern_matches", "overrides_for_node",
+    "parse_param_rule", "load_params_file", "node_pattern_matches", "overrides_for_node", "c_strtoll",
+    "c_strtod",
 ]
 
 _IGNORED_FLAGS_WITH_VALUE = {"-e", "--enclave"}
@@ -222,17 +223,19 @@ class ParamEntry:
 class _Variant:
     """The value slots of one parameter (rcl's ``rcl_variant_t``): one per type, first set one counts."""
 
-    __slots__ = ("slots",)
+    __slots__ = ("slots", "origin")
 
     def __init__(self) -> None:
         self.slots: dict[ParameterType, tuple[Any, str, bool]] = {}
+        self.origin: tuple[str, bool] = ("", True)  # (source, strict) of the latest rule or file entry
 
-    def effective(self) -> tuple[Any, str | None, bool]:
+    def effective(self) -> tuple[Any, str, bool]:
+        """(value, source, strict) of the first set slot; ``None`` (NOT_SET) and the origin if none."""
         for t in _SLOT_ORDER:
             if t in self.slots:
                 value, source, strict = self.slots[t]
                 return (list(value) if isinstance(value, list) else value), source, strict
-        return None, None, True
+        return None, *self.origin
 
 
 class ParamTable:
@@ -434,6 +437,7 @@ def _parse_value_into(table: ParamTable, node: str, name: str, text: str, source
     """``rcl_parse_yaml_value``: parse ``text`` into ``table[node][name]``."""
     node_idx = table.find_node(node)
     variant = table.variant(node_idx, table.find_parameter(node_idx, name))
+    variant.origin = (source, True)
     is_seq, seq = False, _SeqState()
     for event in _events(text.encode("utf-8", errors="surrogateescape")):
         if isinstance(event, yaml.ScalarEvent):
@@ -574,6 +578,7 @@ def _parse_file_into(table: ParamTable, data: bytes, path: str) -> None:
                     else:
                         param_idx = table.find_parameter(node_idx, param_ns)
                         params[param_idx][0] = f"{param_ns}.{key}"
+                    params[param_idx][1].origin = (f"{path}:{node_key}", "*" not in node_key)
                 is_key = False
             else:
                 if map_level < params_level or not table.sections or not table.sections[node_idx][1]:
@@ -789,5 +794,5 @@ def overrides_for_node(ros_args: RosArgs, node_fqn: str) -> dict[str, ParamEntry
             continue
         for name, variant in params:
             value, source, strict = variant.effective()
-            result[name] = ParamEntry(name, value, source or f"{key}:{name}", strict)
+            result[name] = ParamEntry(name, value, source, strict)
     return result

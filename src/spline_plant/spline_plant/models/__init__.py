@@ -1,6 +1,7 @@
 """Plant models. ``make_model(name, **params)`` builds one by its scenario-facing name.
 
-Each model module registers its factories in :data:`MODELS` below (append, do not rewrite).
+Every model family adds its factories to :data:`MODELS` below (scalar, aircraft, fuel slosh);
+``make_model`` looks the name up there.
 """
 from __future__ import annotations
 

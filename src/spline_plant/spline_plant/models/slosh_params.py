@@ -246,7 +246,7 @@ class MultiMassParams:
 
     @property
     def m_fuel(self) -> float:
-        """``m_f = m_0 + sum m_i`` [kg] (the errata's reading of (3.44)-(3.45))."""
+        """``m_f = m_0 + sum m_i`` [kg] (the reading under which (3.44)-(3.45) follow from (3.42))."""
         return self.m0 + sum(md.m for md in self.modes)
 
     def mb_bar(self, base: SloshParams) -> float:

@@ -2,8 +2,8 @@
 
 Nothing in the runtime models uses this module. Tests and the zero-dynamics report evaluate
 these expressions to *assert* where the dissertation is right and where it is wrong; the
-differences are written up in ``docs/slosh_models.md``. Equation numbers refer to
-``/work/shared/seed/000_3fb9f90ddf28f494.txt``.
+differences are written up in ``docs/slosh_models.md``. Equation numbers refer to the
+dissertation (see the README).
 """
 from __future__ import annotations
 
@@ -84,7 +84,7 @@ def siso_zero_dynamics_printed(p: SloshParams, eta: FloatArray) -> FloatArray:
 def full_N_Gx_Gu_printed(p: SloshParams, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """``N, G_x, G_u`` of Sec. 3.2 / (7.1) as printed; ``x = (v_x, v_z, theta, theta_dot, psi, psi_dot)``.
 
-    Row 3 of ``G_x`` lacks ``+eps psi_dot`` (the errata's missing pitch term).
+    Row 3 of ``G_x`` lacks ``+eps psi_dot`` (the pitch equation's missing damping term).
     """
     m, mf, a, b, I, If, FL, e = p.m, p.m_f, p.a, p.b, p.I, p.I_f, p.F_L, p.eps
     vx, vz, thd, psi, psid = (float(x[i]) for i in (0, 1, 3, 4, 5))

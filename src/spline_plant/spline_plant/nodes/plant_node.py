@@ -30,6 +30,10 @@ class PlantNode(runtime.Node):
         self.wait_cmd_pubs = int(self.declare_parameter(
             "wait_for_command_publishers", 0, "... and /controller/command this many publishers (so that the "
             "first commands are not sent before the controller's writer knows this reader)", read_only=True).value)
+        self.wait_nodes = tuple(str(n) for n in self.declare_parameter(
+            "wait_for_nodes", [""], "... and these nodes (by name) among the subscribers of /plant/state, "
+            "e.g. ['recorder']: another subscriber (a `ros2 topic echo`) must not start the run before the "
+            "recorder listens; [''] = none", read_only=True).value if n)
         self.startup_timeout = float(self.declare_parameter(
             "startup_timeout", 30.0, "give up waiting for subscribers after this [s]", read_only=True).value)
         safe = self.declare_parameter("safe_command", [0.0], "command applied after command_timeout "
@@ -123,7 +127,7 @@ class PlantNode(runtime.Node):
         if self.started:
             return True
         if (self.state_pub.get_subscription_count() < self.wait_subs
-                or self.cmd_sub.get_publisher_count() < self.wait_cmd_pubs):
+                or self.cmd_sub.get_publisher_count() < self.wait_cmd_pubs or not self._named_subscribers_present()):
             if time.monotonic() - self._wait_started > self.startup_timeout:
                 self.get_logger().error(
                     f"after {self.startup_timeout} s: {self.state_pub.get_subscription_count()} of {self.wait_subs} "
@@ -136,6 +140,12 @@ class PlantNode(runtime.Node):
         self._cpu0 = time.process_time()
         self.publish_sample()  # x_0 at t_0
         return True
+
+    def _named_subscribers_present(self) -> bool:
+        if not self.wait_nodes:
+            return True
+        names = {i.node_name for i in self.get_subscriptions_info_by_topic(topics.PLANT_STATE.name)}
+        return all(n in names for n in self.wait_nodes)
 
     def step_and_publish(self) -> None:
         self._retries = 0

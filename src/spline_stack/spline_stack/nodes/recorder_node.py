@@ -34,6 +34,9 @@ class RecorderNode(runtime.Node):
                                              read_only=True).value)
         flush = float(self.declare_parameter("flush_seconds", 0.5, "hand data to the OS at least every [s]",
                                              read_only=True).value)
+        rosbag2_version = self.declare_parameter(
+            "rosbag2_version", 9, "metadata.yaml format: 9 (Jazzy), 8 (pre-Jazzy), 5 (Humble's ros2 bag reads it)",
+            read_only=True).value
         scn = cfg.scenario
         plant = scn.build_plant()
         order = int(scn.raw.get("reference", {}).get("order", 2))
@@ -46,7 +49,8 @@ class RecorderNode(runtime.Node):
             "outputs": json.dumps(list(plant.outputs.names)), "inputs": json.dumps(list(plant.inputs.names)),
             "scenario_yaml": yaml.safe_dump(scn.raw, sort_keys=False),
         }
-        self.writer = BagWriter(bag, split_seconds=split, flush_seconds=flush, metadata=meta)
+        self.writer = BagWriter(bag, split_seconds=split, flush_seconds=flush, metadata=meta,
+                                rosbag2_version=rosbag2_version)
         self._cpu0: list[float] = []  # CPU time at the first message (run CPU without start-up)
         self.counts: dict[str, int] = {}
         for spec in topics.TOPICS.values():
