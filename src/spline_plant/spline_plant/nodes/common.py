@@ -6,6 +6,7 @@ import the runtime; the numerics stay ROS-free.
 from __future__ import annotations
 
 import dataclasses
+import time
 from collections.abc import Mapping
 from typing import Any
 
@@ -17,7 +18,7 @@ from spline_msgs_py.convert import MessageRejected, SignalLayout, clock_cdr, dec
 from ..engine import ControlAffinePlant
 from ..scenario import Scenario, ScenarioError, load_scenario
 
-__all__ = ["writer_qos", "reader_qos", "ReadyReporter", "NodeConfig", "declare_run_parameters", "apply_scheduling", "Layouts",
+__all__ = ["writer_qos", "reader_qos", "Throttle", "ReadyReporter", "NodeConfig", "declare_run_parameters", "apply_scheduling", "Layouts",
            "layouts_for", "Rejections", "DiagnosticsPublisher", "decode", "encode", "encode_cdr", "clock_cdr"]
 
 MODES = ("realtime", "lockstep")
@@ -141,19 +142,37 @@ def layouts_for(plant: ControlAffinePlant, order: int) -> Layouts:
                    plant.n_states, plant.n_outputs, order)
 
 
+class Throttle:
+    """True at most once per ``period_s`` (steady clock). Checked before a log call on a hot path:
+    the message is not even formatted when it would be dropped, and rclpy's throttled logging
+    (which identifies its caller on every call, ~0.1 ms) is not reached at 1 kHz."""
+
+    def __init__(self, period_s: float = 1.0) -> None:
+        self.period_ns = int(period_s * 1e9)
+        self._next = 0
+
+    def __call__(self) -> bool:
+        now = time.monotonic_ns()
+        if now < self._next:
+            return False
+        self._next = now + self.period_ns
+        return True
+
+
 class Rejections:
-    """Counts rejected messages per topic and reason; logs at most once a second per topic."""
+    """Counts rejected messages per topic and reason; logs at most once a second."""
 
     def __init__(self, node: Any) -> None:
         self.node = node
         self.counts: dict[str, int] = {}
+        self._log_now = Throttle(1.0)
 
     def __call__(self, topic: str, exc: Exception) -> None:
         reason = getattr(exc, "reason", type(exc).__name__)
         key = f"rejected{topic.replace('/', '_')}_{reason}"
         self.counts[key] = self.counts.get(key, 0) + 1
-        self.node.get_logger().warn(f"rejected message on {topic}: {exc} (total {self.total})",
-                                    throttle_duration_sec=1.0)
+        if self._log_now():
+            self.node.get_logger().warn(f"rejected message on {topic}: {exc} (total {self.total})")
 
     @property
     def total(self) -> int:

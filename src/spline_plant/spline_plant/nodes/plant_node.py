@@ -17,7 +17,7 @@ from spline_msgs_py import runtime, topics
 from spline_msgs_py.msg import Clock
 
 from ..stepper import LATE, SAFE, PlantStepper, StepperConfig
-from .common import DiagnosticsPublisher, Rejections, reader_qos, clock_cdr, declare_run_parameters, encode_cdr, layouts_for, writer_qos
+from .common import DiagnosticsPublisher, Rejections, Throttle, reader_qos, clock_cdr, declare_run_parameters, encode_cdr, layouts_for, writer_qos
 
 
 class PlantNode(runtime.Node):
@@ -73,6 +73,7 @@ class PlantNode(runtime.Node):
         self._t_first = 0.0
         self._last_progress = time.monotonic()
         self._reported = False
+        self._late_log = Throttle(1.0)
 
     # -- helpers ---------------------------------------------------------------------------------
     def publish_sample(self) -> None:
@@ -154,9 +155,9 @@ class PlantNode(runtime.Node):
         if (status == SAFE) != (previous == SAFE):  # entering or leaving the safe command: tell now
             self.diag.publish(self.stepper.t, self.counters())
             self.get_logger().warn(f"t={self.stepper.t:.3f}: {'applying the safe command' if status == SAFE else 'controller back'}")
-        if status in (LATE, SAFE):
+        if status in (LATE, SAFE) and self._late_log():
             self.get_logger().warn(f"t={self.stepper.t:.3f}: command {status} "
-                                   f"(misses {self.stepper.counters['deadline_misses']})", throttle_duration_sec=1.0)
+                                   f"(misses {self.stepper.counters['deadline_misses']})")
         if self.stepper.done:
             self.publish_sample()
             self.finish()
