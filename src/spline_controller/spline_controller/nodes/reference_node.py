@@ -29,6 +29,12 @@ class ReferenceNode(runtime.Node):
         self.reference = build_reference(scn)
         self.layouts = layouts_for(scn.build_plant(), self.reference.order)
         self.rejects = Rejections(self)
+        lookahead = int(self.declare_parameter(
+            "lookahead", 0, "samples of the reference sent ahead of the state: 1..63, 0 = auto (1 in lockstep, "
+            "10 in realtime, so a late reference never holds up a command)", read_only=True).value)
+        if not 0 <= lookahead <= 63:
+            raise ValueError(f"lookahead: must be 0 (auto) or 1..63 (the controller buffers 64), got {lookahead}")
+        self.lookahead = lookahead or (1 if self.cfg.mode == "lockstep" else 10)
         self.last_k = -1
         self.published = 0
         self.pub = self.create_publisher(topics.REFERENCE.msg_type, topics.REFERENCE.name, writer_qos(topics.REFERENCE))
@@ -54,10 +60,8 @@ class ReferenceNode(runtime.Node):
         if got is None:
             return
         k = int(round(got[0] / self.dt))
-        if k > self.last_k:
-            self.send(k)
-        if k + 1 > self.last_k:
-            self.send(k + 1)
+        for j in range(max(self.last_k + 1, k), k + self.lookahead + 1):  # r(t_k) .. r(t_{k+L}), each once
+            self.send(j)
 
     def counters(self) -> dict[str, float]:
         c = {"references_published": self.published, "rejected_total": self.rejects.total}
