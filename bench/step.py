@@ -28,8 +28,11 @@ scenario's sample grid:
 Two python-control constructions are timed: plant and controller as two systems joined by
 ``interconnect`` (python-control's idiom; it resolves the static signals by iterating the
 output functions every step), and both fused into one discrete-time system (one output and one
-update evaluation per step: python-control's simulation loop alone). Before timing, each
-trajectory is checked against ours (state and command, max abs difference).
+update evaluation per step: python-control's simulation loop alone). python-control's system
+form computes the output and the state update in separate functions, so the command is
+evaluated in both (once more per step than in our controller, more often under
+``interconnect``); that is part of what is timed. Before timing, each trajectory is checked
+against ours (state and command, max abs difference).
 """
 from __future__ import annotations
 
