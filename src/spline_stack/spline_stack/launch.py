@@ -40,6 +40,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from spline_msgs_py.msg._backend import BACKENDS, backend_for
+
 __all__ = ["LaunchError", "NodeProcess", "launch", "node_command", "node_backends", "describe_exit"]
 
 NODE_MODULES = {
@@ -52,9 +54,6 @@ NODE_MODULES = {
 
 class LaunchError(RuntimeError):
     pass
-
-
-BACKENDS = ("rclpy", "cyclone")
 
 
 def node_backends(backend: "str | Mapping[str, str] | None") -> dict[str, str | None]:
@@ -254,21 +253,12 @@ def launch(
         "recorder": next((p.result("recorder_done") for p in procs if p.name == "recorder"), None),
         "returncodes": {p.name: p.proc.returncode for p in procs},
         "failed": {p.name: describe_exit(p.proc.returncode) for p in procs if p.proc.returncode != 0},
-        "backends": {p.name: backends[p.name] or _default_backend(env) for p in procs},
+        "backends": {p.name: backends[p.name] or backend_for(env) for p in procs},
         "cpu_s": {p.name: _cpu(p) for p in procs},
         "cpu_run_s": {p.name: _cpu(p, "cpu_s_run") for p in procs},
         "logs": str(log_dir),
     }
     return result
-
-
-def _default_backend(env: Mapping[str, str]) -> str:
-    forced = env.get("SPLINE_STACK_BACKEND", "").strip().lower()
-    if forced:
-        return forced
-    import importlib.util
-
-    return "rclpy" if importlib.util.find_spec("rclpy") is not None else "cyclone"
 
 
 def main_args(args: Sequence[str] | None = None) -> None:  # pragma: no cover - convenience

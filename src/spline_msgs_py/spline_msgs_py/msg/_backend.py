@@ -14,8 +14,9 @@ from __future__ import annotations
 
 import importlib.util
 import os
+from collections.abc import Mapping
 
-__all__ = ["BACKEND_ENV", "BACKENDS", "selected_backend"]
+__all__ = ["BACKEND_ENV", "BACKENDS", "backend_for", "selected_backend"]
 
 BACKEND_ENV = "SPLINE_STACK_BACKEND"
 BACKENDS = ("rclpy", "cyclone")
@@ -30,8 +31,8 @@ def _rclpy_importable() -> bool:
         return False
 
 
-def selected_backend() -> str:
-    """Return ``"rclpy"`` or ``"cyclone"`` (cached after the first call).
+def backend_for(environ: Mapping[str, str]) -> str:
+    """The backend a process with environment ``environ`` selects (not cached).
 
     Raises
     ------
@@ -39,15 +40,20 @@ def selected_backend() -> str:
         If ``SPLINE_STACK_BACKEND`` names no known backend, or names ``rclpy``
         while ``rclpy`` is not importable.
     """
+    forced = environ.get(BACKEND_ENV, "").strip().lower()
+    if not forced:
+        return "rclpy" if _rclpy_importable() else "cyclone"
+    if forced not in BACKENDS:
+        raise ValueError(f"{BACKEND_ENV}={forced!r}: expected one of {BACKENDS}")
+    if forced == "rclpy" and not _rclpy_importable():
+        raise ValueError(f"{BACKEND_ENV}=rclpy but rclpy cannot be imported (source a ROS 2 setup)")
+    return forced
+
+
+def selected_backend() -> str:
+    """Return ``"rclpy"`` or ``"cyclone"`` for this process (:func:`backend_for` of
+    ``os.environ``, cached after the first call)."""
     global _selected
     if _selected is None:
-        forced = os.environ.get(BACKEND_ENV, "").strip().lower()
-        if forced:
-            if forced not in BACKENDS:
-                raise ValueError(f"{BACKEND_ENV}={forced!r}: expected one of {BACKENDS}")
-            if forced == "rclpy" and not _rclpy_importable():
-                raise ValueError(f"{BACKEND_ENV}=rclpy but rclpy cannot be imported (source a ROS 2 setup)")
-            _selected = forced
-        else:
-            _selected = "rclpy" if _rclpy_importable() else "cyclone"
+        _selected = backend_for(os.environ)
     return _selected
