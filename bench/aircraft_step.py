@@ -28,8 +28,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _timing import header  # noqa: E402
 from slosh_step import bench as time_updates  # noqa: E402  (replay of a recorded closed loop)
 
-from spline_controller.controllers.aircraft import HAVE_NUMBA_KERNEL, aircraft_metrics  # noqa: E402
-from spline_plant.scenario import list_scenarios, load_scenario, parse_scenario, scenario_path  # noqa: E402
+from spline_controller.controllers.aircraft import HAVE_NUMBA_KERNEL  # noqa: E402
+from spline_stack.aircraft_report import aircraft_metrics  # noqa: E402
+from spline_stack.scenario import list_scenarios, load_scenario, parse_scenario, scenario_path  # noqa: E402
 from spline_stack.simulate import run_scenario  # noqa: E402
 
 COMPENSATED = ("aircraft_nl_one_comp", "aircraft_nl_one_comp_no_veta", "aircraft_regulation",

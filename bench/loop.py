@@ -35,8 +35,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from spline_plant.scenario import load_scenario
 from spline_stack.launch import launch
+from spline_stack.scenario import load_scenario
 
 ORDER = ("plant", "controller", "reference", "recorder")
 

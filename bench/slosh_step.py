@@ -15,7 +15,6 @@ divided by the number of updates is the cost per update. One untimed warm-up rep
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from pathlib import Path
 
@@ -23,9 +22,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _timing import Timing, header, measure  # noqa: E402
 
 from spline_controller import _kernels  # noqa: E402
-from spline_controller.builders import build_controller, build_reference  # noqa: E402
-from spline_plant.engine import evaluate_reference, simulate  # noqa: E402
-from spline_plant.scenario import load_scenario  # noqa: E402
+from spline_controller.protocols import evaluate_reference  # noqa: E402
+from spline_plant.description import describe
+from spline_stack.closed_loop import simulate  # noqa: E402
+from spline_stack.scenario import load_scenario  # noqa: E402
 
 GOALS_US = {"slosh_siso_adaptive": 100.0, "slosh_gimbal_adaptive": 250.0}
 
@@ -36,10 +36,10 @@ def bench(name: str, horizon: float, repeats: int) -> tuple[Timing, int, str]:
     Returns the timing of one whole replay, the number of updates in it and the plant model.
     """
     scn = load_scenario(name)
-    scn = dataclasses.replace(scn, duration=min(scn.duration, horizon))
+    scn = scn.replace(duration=min(scn.duration, horizon))
     plant = scn.build_plant()
-    ref = build_reference(scn)
-    ctl = build_controller(scn, plant)
+    ref = scn.build_reference()
+    ctl = scn.build_controller(describe(plant))
     res = simulate(plant, ctl, ref, duration=scn.duration, dt=scn.dt, x0=scn.x0(plant), substeps=scn.substeps)
     R = evaluate_reference(ref, res.t)
     T = [float(t) for t in res.t]

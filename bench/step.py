@@ -16,7 +16,7 @@ them. The python-control side then runs exactly that loop as discrete-time
 scenario's sample grid:
 
 - plant: state update ``x_{k+1} = plant.step(t_k, x_k, u_k, dt / substeps, substeps)``, the
-  RK4-with-zero-order-hold step the engine takes (``spline_plant.engine.simulate``); output: the
+  RK4-with-zero-order-hold step the closed loop takes (``spline_stack.closed_loop.simulate``); output: the
   state, which is what the engine hands the controller;
 - controller: state = the adaptive estimates ``theta_f`` (and ``theta_g``); output
   ``u_k = (-lam e_k - theta_f^T phi_f(x_k) + yd_dot_k) / g_hat(x_k)``; state update: the
@@ -139,13 +139,14 @@ def python_control_loop(scn, *, fused: bool):
     """
     import control as ct
 
-    from spline_controller.builders import build_controller, build_reference
+    from spline_plant.description import describe
     from spline_controller.controllers import ScalarTrackingController
-    from spline_plant.engine import evaluate_reference, sample_times
+    from spline_plant.engine import sample_times
+    from spline_controller.protocols import evaluate_reference
 
     plant = scn.build_plant()
-    reference = build_reference(scn)
-    ctl = build_controller(scn, plant)
+    reference = scn.build_reference()
+    ctl = scn.build_controller(describe(plant))
     if not isinstance(ctl, ScalarTrackingController):
         raise ValueError(f"{scn.name}: the python-control loop is written for scalar_tracking controllers")
     ctl.reset()
@@ -215,16 +216,15 @@ def python_control_loop(scn, *, fused: bool):
 def bench_peer(name: str, repeats: int, duration: float | None = None) -> bool:
     """Our engine vs python-control on the same loop (``duration`` shortens the scenario);
     returns whether both trajectories agree."""
-    import dataclasses
 
     import control as ct
 
-    from spline_plant.scenario import load_scenario
+    from spline_stack.scenario import load_scenario
     from spline_stack.simulate import run_scenario
 
     scn = load_scenario(name)
     if duration is not None and duration < scn.duration:
-        scn = dataclasses.replace(scn, duration=duration, settle_time=min(scn.settle_time, duration / 2))
+        scn = scn.replace(duration=duration, settle_time=min(scn.settle_time, duration / 2))
     n_steps = int(round(scn.duration / scn.dt))
     horizon = f"{n_steps + 1} samples ({n_steps} steps), {scn.duration:g} s simulated at dt = {scn.dt:g} s"
     print(f"\n## {name}: our engine vs python-control on the same loop")

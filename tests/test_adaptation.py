@@ -9,7 +9,8 @@ from spline_controller.adaptation import AdaptiveBound, AdaptiveSpline
 from spline_controller.bspline import TensorBSplineBasis, UniformBSplineBasis
 from spline_controller.controllers import ScalarTrackingController
 from spline_controller.references import SinusoidSum, SinusoidTerm
-from spline_plant.engine import ControlAffinePlant, Signals, simulate
+from spline_plant.engine import ControlAffinePlant, Signals
+from spline_stack.closed_loop import simulate
 
 
 @pytest.mark.parametrize("uniform_gain", [False, True])  # True: the compiled update path (d > 1)

@@ -18,7 +18,6 @@ import yaml
 from scipy.integrate import solve_ivp
 
 from spline_controller.bspline import fit_lstsq
-from spline_controller.builders import build_controller, build_reference
 from spline_controller.controllers import aircraft as ac
 from spline_controller.controllers.aircraft import (
     AircraftControlParams,
@@ -26,17 +25,15 @@ from spline_controller.controllers.aircraft import (
     JetEnvelope,
     JetInverseCompensator,
     JetSplineSpec,
-    aircraft_metrics,
-    aircraft_plot_signals,
-    applied_deflections,
-    state_tracking_error,
     zoh_reference_model,
 )
 from spline_controller.design import design_lqr
-from spline_plant.engine import SimResult, Signals, simulate
-from spline_plant.models.aircraft import AIRCRAFT_A, AIRCRAFT_B, AircraftLinear, AircraftLinearParams
-from spline_plant.models.synthetic_jet import SyntheticJet
-from spline_plant.scenario import ScenarioError, load_scenario, parse_scenario, scenario_path
+from spline_plant.description import describe
+from spline_plant.engine import Signals
+from spline_plant.models.aircraft import AIRCRAFT_A, AIRCRAFT_B, AircraftLinear, AircraftLinearParams, SyntheticJet
+from spline_stack.aircraft_report import aircraft_metrics, aircraft_plot_signals, applied_deflections, state_tracking_error
+from spline_stack.closed_loop import SimResult, simulate
+from spline_stack.scenario import ScenarioError, load_scenario, parse_scenario, scenario_path
 from spline_stack.simulate import run_scenario
 
 T_SHORT = 30.0
@@ -381,15 +378,15 @@ def test_malformed_aircraft_scenario_fails_naming_the_field(mutate, field) -> No
     with pytest.raises(ScenarioError) as ei:
         scn = parse_scenario(d)
         plant = scn.build_plant()
-        build_reference(scn)
-        build_controller(scn, plant)
+        scn.build_reference()
+        scn.build_controller(describe(plant))
     assert ei.value.field == field, str(ei.value)
 
 
 def test_builder_reads_the_plant_and_logs_the_reference_model() -> None:
     scn = load_scenario("aircraft_nl_all_comp")
     plant = scn.build_plant()
-    ctl = build_controller(scn, plant)
+    ctl = scn.build_controller(describe(plant))
     assert ctl.jet_channels == (0, 1, 2) and sorted(ctl.compensators) == [0, 1, 2]
     assert ctl.params.u_trim == plant.params.jet_u_trim == 8.0
     assert ctl.params.error_scale == pytest.approx(180 / math.pi)
@@ -467,8 +464,8 @@ def test_exact_inverse_baseline_matches_the_nominal_case() -> None:
 def test_estimates_stay_in_their_boxes_along_the_adaptive_runs() -> None:
     for name in ("aircraft_nl_one_comp", "aircraft_nl_all_comp"):
         scn = _scenario(name, duration=5.0, settle=1.0)
-        ctl = build_controller(scn, scn.build_plant())
-        res = simulate(scn.build_plant(), ctl, build_reference(scn), duration=5.0, dt=scn.dt,
+        ctl = scn.build_controller()
+        res = simulate(scn.build_plant(), ctl, scn.build_reference(), duration=5.0, dt=scn.dt,
                        x0=scn.x0(scn.build_plant()))
         for c in ctl.compensators.values():
             sp = c.spec

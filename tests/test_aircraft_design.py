@@ -17,19 +17,19 @@ from scipy.optimize import linear_sum_assignment
 from spline_controller.design import (
     design_lqr,
     lqr_gain,
-    lqr_report,
     lyapunov_633,
     lyapunov_lyap_convention,
 )
-from spline_plant.engine import simulate
 from spline_plant.models import MODELS, make_model
+from spline_stack.cli import lqr_report_for_model
+from spline_stack.closed_loop import simulate
 from spline_plant.models.aircraft import (
     AIRCRAFT_A,
     AIRCRAFT_B,
     AircraftLinear,
     AircraftLinearParams,
+    SyntheticJet,
 )
-from spline_plant.models.synthetic_jet import SyntheticJet
 
 # Transcribed from Sec 6.3.1-6.3.2 of the seed (printed to 4 decimals).
 A_SEED = np.array([
@@ -180,7 +180,7 @@ def test_lyapunov_function_decreases_along_the_reference_model(design) -> None: 
 
 
 def test_lqr_report_is_json_serialisable_and_consistent(design) -> None:  # type: ignore[no-untyped-def]
-    rep = lqr_report("aircraft_linear")
+    rep = lqr_report_for_model("aircraft_linear")
     back = json.loads(json.dumps(rep))
     np.testing.assert_allclose(back["K"], design.K, atol=0)
     np.testing.assert_allclose(back["P_633"], design.P_633, atol=0)
@@ -194,7 +194,7 @@ def test_lqr_report_is_json_serialisable_and_consistent(design) -> None:  # type
     assert sc["P_printed_vs_633_max_abs_diff"] > 3.0
     assert back["P_633_min_eig"] > 0
     with pytest.raises(ValueError, match="model"):
-        lqr_report("no_such_model")
+        lqr_report_for_model("no_such_model")
 
 
 # ----------------------------------------------------------------------------- plant

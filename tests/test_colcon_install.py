@@ -69,7 +69,7 @@ def test_install_has_every_node_executable_and_the_launch_file(workspace):
 def test_sourced_workspace_imports_the_installed_packages_on_rclpy(workspace):
     code = ("import json, spline_msgs_py, spline_plant, spline_controller, spline_stack\n"
             "from spline_msgs_py import runtime\n"
-            "from spline_plant.scenario import scenario_path\n"
+            "from spline_stack.scenario import scenario_path\n"
             "print(json.dumps({'backend': runtime.BACKEND, 'scenario': str(scenario_path('intro_spline_adaptive')),"
             " **{m.__name__: m.__file__ for m in (spline_msgs_py, spline_plant, spline_controller, spline_stack)}}))")
     res = subprocess.run(sourced(workspace, sys.executable, "-c", code), capture_output=True, text=True,
@@ -114,11 +114,12 @@ def test_lockstep_stack_from_installed_executables_records_every_message(workspa
     codes: dict[str, int] = {}
     try:
         start("recorder", bag=bag).expect("READY", STARTUP_S)
-        start("reference", ready_subscribers=1)
-        start("controller", ready_command_subscribers=1, ready_reference_publishers=1)
+        # the plant first: it publishes its description, which the controller and reference build from
+        plant = start("plant", wait_for_subscribers=3, wait_for_command_publishers=1, startup_timeout=STARTUP_S)
+        start("reference", ready_subscribers=2)
+        start("controller", ready_command_subscribers=2, ready_reference_publishers=1)
         nodes["reference"].expect("READY", STARTUP_S)
         nodes["controller"].expect("READY", STARTUP_S)
-        plant = start("plant", wait_for_subscribers=3, wait_for_command_publishers=1, startup_timeout=STARTUP_S)
         plant.expect('{"plant_done"', STARTUP_S + 60)
         codes["plant"] = plant.wait(30)
         # then what the launchers do: controller and reference (SIGINT), the recorder last

@@ -8,8 +8,9 @@ from spline_controller.adaptation import AdaptiveSpline
 from spline_controller.bspline import UniformBSplineBasis
 from spline_controller.controllers import ScalarTrackingController
 from spline_controller.references import SinusoidSum, SinusoidTerm
-from spline_plant.engine import rk4_step, sample_times, simulate
+from spline_plant.engine import rk4_step, sample_times
 from spline_plant.models import make_model
+from spline_stack.closed_loop import simulate
 
 
 def _loop():

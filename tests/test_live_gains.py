@@ -34,9 +34,9 @@ from procs import NodeProcess  # noqa: E402
 
 from spline_controller.adaptation import AdaptiveSpline  # noqa: E402
 from spline_controller.bspline import TensorBSplineBasis, UniformBSplineBasis  # noqa: E402
-from spline_controller.builders import build_controller, build_reference  # noqa: E402
-from spline_controller.controllers.slosh_bank import SplineBank  # noqa: E402
-from spline_plant.scenario import load_scenario  # noqa: E402
+from spline_controller.controllers.slosh import SplineBank  # noqa: E402
+from spline_plant.description import describe
+from spline_stack.scenario import load_scenario  # noqa: E402
 
 SCN = "intro_spline_adaptive"
 _rng = random.Random(os.getpid() ^ time.time_ns())
@@ -48,8 +48,8 @@ def _closed_loop(name: str, n: int, changes: dict[int, dict[str, float]] | None 
     update of sample ``k`` the gains ``changes[k]`` are set. Returns (commands, states, probes, ctl)."""
     scn = load_scenario(name)
     plant = scn.build_plant()
-    ctl = build_controller(scn, plant)
-    ref = build_reference(scn)
+    ctl = scn.build_controller(describe(plant))
+    ref = scn.build_reference()
     ctl.reset()
     x = np.asarray(scn.x0(plant), float)
     U, X, probes = [], [], []
@@ -92,14 +92,14 @@ def _jet_thetas(ctl) -> np.ndarray:
 ])
 def test_each_controller_type_lists_its_live_gains_with_the_scenario_values(name, expected):
     scn = load_scenario(name)
-    ctl = build_controller(scn, scn.build_plant())
+    ctl = scn.build_controller()
     gains = ctl.tunables()
     assert set(gains) == expected
     desc = ctl.tunable_descriptions()
     assert set(desc) == expected and all(desc.values())
     for g, v in gains.items():  # names usable as ROS parameter and diagnostics names
         assert re.fullmatch(r"[A-Za-z_][A-Za-z0-9_.]*", g) and math.isfinite(v)
-    params = scn.raw["controller"]["params"]
+    params = scn.controller.params
     if name.startswith("intro"):
         assert gains["lam"] == params["lam"]
         if "f_hat.gamma" in gains:
@@ -130,7 +130,7 @@ def test_setting_every_gain_to_its_current_value_keeps_the_run_bit_identical(nam
 def test_gamma_zero_freezes_the_estimates_from_the_next_update(name, gains, probe, k0, departs):
     n = k0 + 60
     scn = load_scenario(name)
-    ctl = build_controller(scn, scn.build_plant())
+    ctl = scn.build_controller()
     gains = gains or [g for g in ctl.tunables() if g.endswith(".gamma")]
     U0, _, P0, _ = _closed_loop(name, n, probe=probe)
     U, _, P, ctl = _closed_loop(name, n, {k0: {g: 0.0 for g in gains}}, probe=probe)
@@ -151,7 +151,7 @@ def test_lam_change_applies_exactly_at_the_next_update_of_the_scalar_law():
     np.testing.assert_array_equal(X[: k0 + 1], X0[: k0 + 1])
     # u_k = (-lam e - f_hat + yd_dot) / g_hat with the new lam at sample k0 (same x_k0 and f_hat)
     scn = load_scenario(SCN)
-    r = build_reference(scn).evaluate(k0 * scn.dt)
+    r = scn.build_reference().evaluate(k0 * scn.dt)
     e = float(X[k0, 0] - r[0, 0])
     fh, gh = logs[k0][0]["f_hat"], logs[k0][0]["g_hat"]
     assert logs[k0][1] == 4.0 and logs[k0 - 1][1] == 1.0
@@ -164,7 +164,7 @@ def test_lam_change_applies_exactly_at_the_next_update_of_the_scalar_law():
                                         (None, "expected a number")])
 def test_a_bad_gain_value_raises_naming_the_gain_and_changes_nothing(value, why):
     scn = load_scenario("adaptive_fg")
-    ctl = build_controller(scn, scn.build_plant())
+    ctl = scn.build_controller()
     before = ctl.tunables()
     with pytest.raises(ValueError, match=rf"^f_hat\.gamma: .*{re.escape(why)}"):
         ctl.set_tunable("f_hat.gamma", value)
@@ -179,7 +179,7 @@ def test_a_bad_gain_value_raises_naming_the_gain_and_changes_nothing(value, why)
 
 def test_an_unstable_leakage_step_is_refused_for_the_control_period():
     scn = load_scenario("slosh_gimbal_track")  # dt = 0.01, v_z.f_hat: gamma 50, sigma 0.001
-    ctl = build_controller(scn, scn.build_plant())
+    ctl = scn.build_controller()
     before = ctl.tunables()
     with pytest.raises(ValueError, match=r"^v_z\.f_hat\.sigma: dt \* gamma \* sigma = 1 >= 1"):
         ctl.set_tunable("v_z.f_hat.sigma", 2.0, dt=scn.dt)
@@ -282,12 +282,12 @@ def recorded_samples(bag: Path):
     from spline_msgs_py.bag import read_messages
     from spline_msgs_py.convert import decode
     from spline_msgs_py.msg import deserialize
-    from spline_plant.nodes.common import layouts_for
+    from spline_msgs_py.node import layouts_for
     from spline_stack.replay import scenario_from_bag
 
     scn = scenario_from_bag(bag)
     plant = scn.build_plant()
-    order = build_reference(scn).order
+    order = scn.build_reference().order
     lay = layouts_for(plant, order)
     got: dict[str, dict[float, np.ndarray]] = {"/plant/state": {}, "/reference": {}, "/controller/command": {}}
     layouts = {"/plant/state": lay.state, "/reference": lay.reference, "/controller/command": lay.command}
@@ -301,7 +301,7 @@ def recorded_samples(bag: Path):
 
 def replay(scn, plant, x, r, u, changes: dict[int, dict[str, float]]):
     """Per recorded command (sample order): |u_replay - u_recorded| and f_hat's estimate."""
-    ctl = build_controller(scn, plant)
+    ctl = scn.build_controller(describe(plant))
     ctl.reset()
     diff, theta = [], []
     for t in sorted(u):
@@ -415,9 +415,12 @@ def test_gains_set_over_ros_are_validated_recorded_and_apply_from_the_next_sampl
     ("cyclone", "gain.f_hat.gamma", ".nan", "must be finite"),
 ])
 def test_a_bad_gain_at_startup_fails_naming_the_parameter(backend, param, value, why):
-    r = subprocess.run([sys.executable, "-m", "spline_controller.nodes.controller_node", "--ros-args",
-                        "-p", f"scenario:={SCN}", "-p", f"{param}:={value}"],
-                       capture_output=True, text=True, env=ros_env(backend), timeout=120)
+    env = ros_env(backend)  # one domain for both processes
+    with NodeProcess("plant_description.py", SCN, env=env) as source:
+        source.expect("READY", timeout=60)
+        r = subprocess.run([sys.executable, "-m", "spline_controller.nodes.controller_node", "--ros-args",
+                            "-p", f"scenario:={SCN}", "-p", f"{param}:={value}"],
+                           capture_output=True, text=True, env=env, timeout=120)
     assert r.returncode == 2, r.stderr[-2000:]
     line = r.stderr.strip().splitlines()[-1]
     assert f"'{param}'" in line and why in line, r.stderr[-2000:]

@@ -9,7 +9,6 @@ synchronises on events (READY lines, process exits).
 """
 from __future__ import annotations
 
-import dataclasses
 import os
 
 import numpy as np
@@ -17,9 +16,9 @@ import pytest
 
 from spline_msgs_py.bag import read_messages, summary
 from spline_msgs_py.msg import deserialize
-from spline_plant.scenario import load_scenario
 from spline_stack.launch import launch
 from spline_stack.replay import replay_controller
+from spline_stack.scenario import load_scenario
 from spline_stack.simulate import run_scenario
 
 _domain = iter(range(100 + os.getpid() % 40, 150))
@@ -54,7 +53,7 @@ def test_mixed_lockstep_stack_equals_in_process(tmp_path, plant_side, controller
     res = launch(name, mode="lockstep", duration=duration, bag=bag, backend=_split(plant_side, controller_side))
     assert res["returncodes"] == {"recorder": 0, "reference": 0, "controller": 0, "plant": 0}, res["failed"]
     assert res["backends"] == _split(plant_side, controller_side)
-    scn = dataclasses.replace(load_scenario(name), duration=duration)
+    scn = load_scenario(name).replace(duration=duration)
     ref = run_scenario(scn)
     A = _states(bag)
     assert A.shape[0] == len(ref.t)

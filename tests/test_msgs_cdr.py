@@ -334,7 +334,8 @@ def _rclpy_roundtrip(data: bytes, m) -> bool:
         a == b for i, (a, b) in enumerate(zip(data, theirs)) if i not in mask)
 
 
-@pytest.mark.parametrize("change, exc, reason", [
+# changes to encode(PENDULUM, 0.25, [1.0, 2.0, 3.0]) that break the convention: (change, exception, reason)
+_CONVENTION_BREAKS = [
     ({"data": [0.0, 1.0, 2.0]}, WrongLength, "wrong_length"),
     ({"data": [0.0, 1.0, 2.0, 3.0, 4.0]}, WrongLength, "wrong_length"),
     ({"layout__dim__0__size": 5}, WrongLength, "wrong_length"),
@@ -345,9 +346,13 @@ def _rclpy_roundtrip(data: bytes, m) -> bool:
      "label_mismatch"),
     ({"data": [math.nan, 1.0, 2.0, 3.0]}, NonFinite, "non_finite"),
     ({"data": [0.0, 1.0, math.inf, 3.0]}, NonFinite, "non_finite"),
+    ({"data": [0.0, 1.0, -math.inf, 3.0]}, NonFinite, "non_finite"),
     ({"layout__dim": []}, MalformedLayout, "malformed_layout"),
     ({"layout__data_offset": 1}, MalformedLayout, "malformed_layout"),
-])
+]
+
+
+@pytest.mark.parametrize("change, exc, reason", _CONVENTION_BREAKS)
 def test_decode_rejects_messages_that_break_the_convention(change, exc, reason):
     m = _with(encode(PENDULUM, 0.25, [1.0, 2.0, 3.0]), **change)
     with pytest.raises(exc) as info:
@@ -390,13 +395,15 @@ def test_encode_checks_the_number_of_values():
 
 
 def test_topic_table_gives_each_topic_one_type_and_profile():
-    assert set(topics.TOPICS) == {"/plant/state", "/reference", "/controller/command", "/clock", "/diagnostics"}
+    assert set(topics.TOPICS) == {"/plant/state", "/reference", "/controller/command", "/clock",
+                                  "/plant/description", "/diagnostics"}
     assert topics.TOPICS["/diagnostics"].msg_type_name == "diagnostic_msgs/msg/DiagnosticArray"
+    latched = ("/diagnostics", "/plant/description")  # a late joiner gets the latest sample
     for name, spec in topics.TOPICS.items():
         assert spec.name == name and spec.dds_topic_name == "rt" + name
         assert spec.msg_type_name in msg.TYPE_NAMES
         assert msg.ros_type_name(spec.msg_type) == spec.msg_type_name
-        expected = (topics.CLOCK if name == "/clock" else topics.DIAGNOSTICS if name.endswith("diagnostics")
+        expected = (topics.CLOCK if name == "/clock" else topics.DIAGNOSTICS if name in latched
                     else topics.DEFAULT)
         assert spec.qos is expected
     assert topics.DEFAULT == topics.QosProfile("reliable", "volatile", "keep_last", 10)
@@ -405,11 +412,58 @@ def test_topic_table_gives_each_topic_one_type_and_profile():
 
 @pytest.mark.parametrize("kwargs, field_name", [
     ({"reliability": "sometimes"}, "reliability"), ({"durability": "forever"}, "durability"),
-    ({"history": "keep_some"}, "history"), ({"depth": 0}, "depth"),
+    ({"history": "keep_some"}, "history"), ({"depth": -1}, "depth"), ({"liveliness": "often"}, "liveliness"),
+    ({"deadline": (1,)}, "deadline"), ({"avoid_ros_namespace_conventions": 1}, "avoid_ros_namespace_conventions"),
 ])
 def test_qos_profile_validates_each_field(kwargs, field_name):
     with pytest.raises(ValueError, match=field_name):
         topics.QosProfile(**kwargs)
+
+
+@pytest.mark.parametrize("kwargs, field_name", [
+    ({"reliability": "system_default"}, "reliability"), ({"durability": "best_available"}, "durability"),
+    ({"history": "unknown"}, "history"), ({"depth": 0}, "depth"), ({"deadline": (1, 0)}, "deadline"),
+    ({"liveliness": "automatic"}, "liveliness"),
+])
+def test_endpoints_need_a_concrete_qos_profile(kwargs, field_name):
+    profile = topics.QosProfile(**kwargs)  # rmw can report it (a recorded or discovered profile)
+    with pytest.raises(ValueError, match=field_name):
+        profile.check_endpoint()
+    with pytest.raises(ValueError, match=field_name):
+        topics.TopicSpec("/x", topics.SIGNAL_TYPE, profile)
+    assert topics.DEFAULT.check_endpoint() is topics.DEFAULT
+
+
+def test_topics_runtime_and_bags_share_one_qos_profile_class():
+    from spline_msgs_py import bag, qos, runtime
+
+    assert topics.QosProfile is bag.QosProfile is runtime.QosProfile is qos.QosProfile
+    assert bag.DEFAULT_QOS == topics.DEFAULT
+    assert str(topics.DIAGNOSTICS) == "reliable, transient_local, keep_last 1"
+    assert str(qos.QosProfile(history="keep_all", deadline=(1, 0))) == "reliable, volatile, keep_all, deadline=(1, 0)"
+
+
+def test_every_exception_class_of_the_package_is_below_one_root():
+    import importlib
+    import inspect
+    import pkgutil
+
+    import spline_msgs_py
+    from spline_msgs_py import bag, convert, runtime
+    from spline_msgs_py.errors import SplineMsgsError
+
+    assert spline_msgs_py.SplineMsgsError is SplineMsgsError is convert.SplineMsgsError
+    found = []
+    for info in pkgutil.walk_packages(spline_msgs_py.__path__, "spline_msgs_py."):
+        if info.name.rsplit(".", 1)[-1] == "__main__" or (info.name.endswith("._rclpy") and runtime.BACKEND != "rclpy"):
+            continue
+        module = importlib.import_module(info.name)
+        found += [cls for _, cls in inspect.getmembers(module, inspect.isclass)
+                  if issubclass(cls, BaseException) and cls.__module__ == info.name]
+    assert {bag.BagError, convert.MessageRejected, runtime.SplineRuntimeError} <= set(found)
+    assert [cls for cls in found if not issubclass(cls, SplineMsgsError)] == []
+    # classes that also mean a built-in error keep that base
+    assert issubclass(bag.BagExistsError, FileExistsError) and issubclass(bag.BagError, SplineMsgsError)
 
 
 # ============================================================================ CDR hot path (no message objects)
@@ -445,16 +499,7 @@ def test_encode_cdr_is_the_serializers_bytes_and_decode_reads_them_like_the_mess
             assert t2 == t and np.array_equal(v2, values) and v2.dtype == np.float64
 
 
-@pytest.mark.parametrize("change, exc, reason", [
-    ({"data": [0.0, 1.0, 2.0]}, WrongLength, "wrong_length"),
-    ({"layout__dim__0__size": 5}, WrongLength, "wrong_length"),
-    ({"layout__dim__0__label": "t[s],x.theta[deg],x.theta_dot[rad/s],y.theta[rad]"}, LabelMismatch,
-     "label_mismatch"),
-    ({"data": [math.nan, 1.0, 2.0, 3.0]}, NonFinite, "non_finite"),
-    ({"data": [0.0, 1.0, -math.inf, 3.0]}, NonFinite, "non_finite"),
-    ({"layout__dim": []}, MalformedLayout, "malformed_layout"),
-    ({"layout__data_offset": 1}, MalformedLayout, "malformed_layout"),
-])
+@pytest.mark.parametrize("change, exc, reason", _CONVENTION_BREAKS)
 def test_decode_of_cdr_bytes_rejects_with_the_message_paths_reason_and_text(change, exc, reason):
     m = _with(encode(PENDULUM, 0.25, [1.0, 2.0, 3.0]), **change)
     with pytest.raises(exc) as from_message:

@@ -1,5 +1,8 @@
-"""The numerics import no ROS and no DDS library: with rclpy and cyclonedds made unimportable,
-every numerics module still imports and runs."""
+"""The numerics import no ROS and no DDS library: with rclpy, cyclonedds, the message packages and
+the ROS-bound parts of ``spline_msgs_py`` (runtime, message classes, node glue, bags) made
+unimportable, every numerics module still imports and runs. The pure parts of ``spline_msgs_py``
+(signal layouts, scenario files, the plant description, errors) stay importable: the numerics
+use them."""
 import subprocess
 import sys
 
@@ -7,7 +10,9 @@ CODE = r"""
 import sys
 class Block:
     def find_spec(self, name, path=None, target=None):
-        if name.split('.')[0] in ('rclpy', 'cyclonedds', 'std_msgs', 'spline_msgs_py'):
+        if name.split('.')[0] in ('rclpy', 'cyclonedds', 'std_msgs', 'geometry_msgs', 'diagnostic_msgs'):
+            raise ImportError('blocked: ' + name)
+        if name.split('.')[:2] in (['spline_msgs_py', p] for p in ('runtime', 'msg', 'node', 'bag')):
             raise ImportError('blocked: ' + name)
 sys.meta_path.insert(0, Block())
 import importlib, pkgutil
@@ -18,7 +23,7 @@ for pkg in (spline_controller, spline_plant):
         if any(part in skip for part in m.name.split('.')):
             continue
         importlib.import_module(m.name)
-from spline_plant.scenario import load_scenario
+from spline_stack.scenario import load_scenario
 from spline_stack.simulate import run_scenario
 scn = load_scenario('adaptive_fg')
 print(run_scenario(scn).e.shape)

@@ -16,6 +16,7 @@ and generated params files).  The C number parsing that rcl relies on (``strtoll
 from __future__ import annotations
 
 import ctypes
+import inspect
 import json
 import math
 import os
@@ -34,14 +35,9 @@ from spline_msgs_py.runtime.errors import ArgumentError, ParamsFileError  # noqa
 
 NODES = [("n", ""), ("n", "/sim"), ("m", ""), ("n", "/sim/deep")]
 
-_RCLPY_SIDE = r"""
-import json, sys
-import rclpy
-from rclpy.context import Context
-from rclpy.node import Node
 
-
-def enc(v):
+def _enc(v: Any) -> Any:
+    """A parameter value as JSON that keeps its type and every bit of a double."""
     if isinstance(v, bool):
         return ["b", v]
     if isinstance(v, int):
@@ -52,7 +48,15 @@ def enc(v):
         return ["s", v]
     if v is None:
         return None
-    return [enc(x) for x in v]
+    return [_enc(x) for x in v]
+
+
+# the rclpy process encodes the values with the same _enc (its source is prepended)
+_RCLPY_SIDE = "from typing import Any\n\n\n" + inspect.getsource(_enc) + r"""
+import json, sys
+import rclpy
+from rclpy.context import Context
+from rclpy.node import Node
 
 
 def libyaml_version():
@@ -83,7 +87,7 @@ for line in sys.stdin:
         out = []
         for name, ns in case["nodes"]:
             node = Node(name, namespace=ns, context=ctx)
-            out.append({k: [p.type_.name, enc(p.value)] for k, p in node._parameter_overrides.items()})
+            out.append({k: [p.type_.name, _enc(p.value)] for k, p in node._parameter_overrides.items()})
             node.destroy_node()
         print(json.dumps({"nodes": out}), flush=True)
     except Exception as exc:
@@ -91,20 +95,6 @@ for line in sys.stdin:
     finally:
         ctx.try_shutdown()
 """
-
-
-def _enc(v: Any) -> Any:
-    if isinstance(v, bool):
-        return ["b", v]
-    if isinstance(v, int):
-        return ["i", v]
-    if isinstance(v, float):
-        return ["f", v.hex()]
-    if isinstance(v, str):
-        return ["s", v]
-    if v is None:
-        return None
-    return [_enc(x) for x in v]
 
 
 def _adapter(case: dict[str, Any]) -> dict[str, Any]:

@@ -118,8 +118,8 @@ def test_ros_discovery_info_lists_the_node_and_its_writer(distro, gid_size):
     from cyclonedds.topic import Topic
 
     from spline_msgs_py.msg import idl
-    from spline_msgs_py.runtime.cyclone.context import _ANY_SAMPLE, _delete_entity, cyclone_qos
-    from spline_msgs_py.topics import QosProfile
+    from spline_msgs_py.qos import QosProfile
+    from spline_msgs_py.runtime.cyclone._dds import ANY_SAMPLE, cyclone_qos, delete_entity
 
     env = isolated_env(SPLINE_STACK_ROS_DISTRO=distro, ROS_DISTRO="")
     info_cls = idl.HumbleParticipantEntitiesInfo if distro == "humble" else idl.ParticipantEntitiesInfo
@@ -130,7 +130,7 @@ def test_ros_discovery_info_lists_the_node_and_its_writer(distro, gid_size):
         reader = DataReader(dp, Topic(dp, "ros_discovery_info", info_cls),
                             qos=cyclone_qos(QosProfile("reliable", "transient_local", "keep_last", 1)))
         ws = WaitSet(dp)
-        ws.attach(ReadCondition(reader, _ANY_SAMPLE))
+        ws.attach(ReadCondition(reader, ANY_SAMPLE))
         with NodeProcess("rt_talker.py", "--topic", "/test/disc", env=env) as talker:
             talker.expect("READY")  # publisher created -> graph sample with its writer
             talker_info = None
@@ -167,8 +167,8 @@ def test_ros_discovery_info_lists_the_node_and_its_writer(distro, gid_size):
                        for g in talker_info.writer_gid_seq)
             assert talker.stop() == 0
     finally:
-        _delete_entity(dp)
-        _delete_entity(domain)
+        delete_entity(dp)
+        delete_entity(domain)
 
 
 # ============================================================================ parameters
@@ -257,29 +257,38 @@ def test_node_spinning_exits_zero_and_quietly_on_sigterm_and_sigint(backend):
             assert node.stderr == ""
 
 
-def test_after_sigint_spin_once_drains_received_samples_without_blocking():
-    # what a recorder's destroy_node relies on: data already received is still delivered
-    code = textwrap.dedent("""
-        import os, signal, time
+def _spin_once_after_publishing_to_itself(count: int, depth: int, before_spin: str = "pass") -> tuple[list, float]:
+    """A node publishes Int64 samples 0..count-1 to its own subscription (same participant: each
+    is in the reader when ``publish`` returns), runs the statement ``before_spin``, then one
+    ``spin_once``: the data the callback got, and how long the ``spin_once`` took [s]."""
+    code = textwrap.dedent(f"""
+        import json, os, signal, time
         from spline_msgs_py import msg, runtime
         runtime.init([])
-        node = runtime.Node("drain")
+        node = runtime.Node("self_delivery")
         got = []
-        node.create_subscription(msg.Int64, "/test/drain", lambda m: got.append(m.data), 10)
-        pub = node.create_publisher(msg.Int64, "/test/drain", 10)
+        node.create_subscription(msg.Int64, "/test/self_delivery", lambda m: got.append(m.data), {depth})
+        pub = node.create_publisher(msg.Int64, "/test/self_delivery", {depth})
         assert pub.wait_for_subscriptions(1, 10.0)
-        for k in range(5):
-            pub.publish(msg.Int64(data=-k))   # same participant: delivered during write
-        os.kill(os.getpid(), signal.SIGINT)
-        assert not runtime.ok()
+        for k in range({count}):
+            pub.publish(msg.Int64(data=k))
+        {before_spin}
         t0 = time.monotonic()
         runtime.spin_once(node, timeout_sec=5.0)
-        print("GOT", got, time.monotonic() - t0 < 1.0)
+        print("GOT", json.dumps([got, time.monotonic() - t0]))
         runtime.shutdown()
         """)
     r = run_code(code, env=isolated_env())
     assert r.returncode == 0, r.stderr
-    assert r.stdout.strip() == "GOT [0, -1, -2, -3, -4] True"
+    got, elapsed = json.loads(r.stdout.split("GOT ", 1)[1])
+    return got, elapsed
+
+
+def test_after_sigint_spin_once_drains_received_samples_without_blocking():
+    # what a recorder's destroy_node relies on: data already received is still delivered
+    got, elapsed = _spin_once_after_publishing_to_itself(
+        5, depth=10, before_spin="os.kill(os.getpid(), signal.SIGINT); assert not runtime.ok()")
+    assert got == [0, 1, 2, 3, 4] and elapsed < 1.0
 
 
 def test_topic_table_topics_refuse_other_reliability_durability_or_type():
@@ -532,23 +541,8 @@ def test_logger_throttles_per_call_site_and_formats_like_rcutils():
 
 def test_one_spin_once_delivers_every_queued_sample_in_order_beyond_one_take():
     # _dispatch takes in batches of 32 and goes on while they come back full (up to 256)
-    code = textwrap.dedent("""
-        from spline_msgs_py import msg, runtime
-        runtime.init([])
-        node = runtime.Node("batches")
-        got = []
-        node.create_subscription(msg.Int64, "/test/batches", lambda m: got.append(m.data), 200)
-        pub = node.create_publisher(msg.Int64, "/test/batches", 200)
-        assert pub.wait_for_subscriptions(1, 10.0)
-        for k in range(100):
-            pub.publish(msg.Int64(data=k))   # same participant: in the reader when publish returns
-        runtime.spin_once(node, timeout_sec=5.0)
-        print("GOT", got == list(range(100)), len(got))
-        runtime.shutdown()
-        """)
-    r = run_code(code, env=isolated_env())
-    assert r.returncode == 0, r.stderr
-    assert r.stdout.strip() == "GOT True 100"
+    got, _ = _spin_once_after_publishing_to_itself(100, depth=200)
+    assert got == list(range(100))
 
 
 def test_sample_arriving_while_the_executor_spins_for_a_timer_is_delivered_before_the_timer():

@@ -7,9 +7,8 @@ from pathlib import Path
 
 import pytest
 import yaml
-
-from spline_controller.builders import build_controller, build_reference
-from spline_plant.scenario import ScenarioError, list_scenarios, load_scenario, parse_scenario
+from spline_plant.description import describe
+from spline_stack.scenario import ScenarioError, list_scenarios, load_scenario, parse_scenario
 from spline_stack.simulate import run_scenario, scenario_metrics
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "src/spline_stack/spline_stack/scenarios"
@@ -21,8 +20,8 @@ def test_every_shipped_scenario_loads_and_builds(name):
     assert scn.name == name
     if scn.kind == "closed_loop":
         plant = scn.build_plant()
-        ref = build_reference(scn)
-        ctl = build_controller(scn, plant)
+        ref = scn.build_reference()
+        ctl = scn.build_controller(describe(plant))
         assert ref.n_outputs == plant.n_outputs and ctl.n_inputs == plant.n_inputs
 
 
@@ -79,8 +78,8 @@ def test_malformed_scenario_fails_with_message_naming_the_field(mutate, field):
         scn = parse_scenario(d)
         plant = scn.build_plant()
         scn.x0(plant)
-        build_reference(scn)
-        build_controller(scn, plant)
+        scn.build_reference()
+        scn.build_controller(describe(plant))
     assert ei.value.field == field, str(ei.value)
 
 

@@ -6,7 +6,6 @@ Design and numbers: docs/slosh_control.md."""
 from __future__ import annotations
 
 import copy
-import dataclasses
 import logging
 import math
 
@@ -16,14 +15,14 @@ import yaml
 
 from spline_controller.adaptation import AdaptiveSpline
 from spline_controller.bspline import TensorBSplineBasis, UniformBSplineBasis
-from spline_controller.builders import build_controller, build_reference
-from spline_controller.builders_slosh import build_sliding_controller, gimbal_null_space_map
-from spline_controller.controllers.slosh import SlidingSplineController
-from spline_controller.controllers.slosh_bank import SplineBank
-from spline_controller.controllers.slosh_seed import SeedSISOController
-from spline_plant.engine import ControlAffinePlant, Signals, simulate
+from spline_controller.builders.slosh import build_sliding_controller, gimbal_null_space_map
+from spline_controller.config import BuildContext
+from spline_controller.controllers.slosh import SeedSISOController, SlidingSplineController, SplineBank
+from spline_plant.description import describe
+from spline_plant.engine import ControlAffinePlant, Signals
 from spline_plant.models import make_model
-from spline_plant.scenario import ScenarioError, list_scenarios, load_scenario, parse_scenario
+from spline_stack.closed_loop import simulate
+from spline_stack.scenario import ScenarioError, list_scenarios, load_scenario, parse_scenario
 from spline_stack.simulate import scenario_metrics
 
 SCENARIO_DIR = load_scenario("slosh_siso_sin").source.rsplit("/", 1)[0]
@@ -37,8 +36,8 @@ def _raw(name: str) -> dict:
 def _run(scn):
     """Closed loop of a scenario; returns (metrics, controller)."""
     plant = scn.build_plant()
-    ref = build_reference(scn)
-    ctl = build_controller(scn, plant)
+    ref = scn.build_reference()
+    ctl = scn.build_controller(describe(plant))
     res = simulate(plant, ctl, ref, duration=scn.duration, dt=scn.dt, x0=scn.x0(plant), substeps=scn.substeps)
     return scenario_metrics(scn, res), ctl, res
 
@@ -61,7 +60,7 @@ def test_adaptive_beats_its_frozen_twin_estimates_stay_in_boxes(name, tracked, r
     for suffix in ("", "_frozen"):
         scn = load_scenario(name + suffix)
         if horizon is not None:  # shortened: the settled window starts at half the horizon
-            scn = dataclasses.replace(scn, duration=horizon, settle_time=horizon / 2)
+            scn = scn.replace(duration=horizon, settle_time=horizon / 2)
         m, ctl, res = _run(scn)
         out[suffix] = m
         assert np.all(np.isfinite(res.u)) and np.all(np.isfinite(res.x))
@@ -122,7 +121,7 @@ def test_slosh_siso_sin_sampled_loop_converges_at_first_order_in_dt():
     hs = (0.02, 0.01, 0.005, 0.0025)
     x, e = {}, {}
     for h in hs:
-        scn = dataclasses.replace(load_scenario("slosh_siso_sin"), dt=h, duration=T, settle_time=T / 2)
+        scn = load_scenario("slosh_siso_sin").replace(dt=h, duration=T, settle_time=T / 2)
         _, ctl, res = _run(scn)
         d = ctl.diagnostics()
         assert d["saturated"] == 0 and d["singular_allocation"] == 0 and d["adapt_skipped"] == 0
@@ -216,7 +215,7 @@ def test_siso_jet_map_makes_the_one_mode_body_model_the_damped_siso_model():
     body = make_model("slosh_multimass", n_modes=1)
     d = _raw("slosh_multimass_siso_robust")
     scn = parse_scenario(dict(d, plant={"model": "slosh_multimass", "params": {"n_modes": 1}}))
-    ctl = build_controller(scn, body)
+    ctl = scn.build_controller(describe(body))
     P = ctl.input_map[:, 0]
     np.testing.assert_allclose(P, [0.0, 1.0, body.params.d])
     for _ in range(20):
@@ -265,7 +264,7 @@ def test_slosh_gimbal_track_boxes_keep_the_allocation_away_from_singularity():
     unity), hence sigma_min of the normalised matrix stays above g_floor: the guard never fires."""
     scn = load_scenario("slosh_gimbal_track")
     plant = scn.build_plant()
-    ctl = build_controller(scn, plant)
+    ctl = scn.build_controller(describe(plant))
     rng = np.random.default_rng(5)
     smins = []
     for _ in range(3000):
@@ -289,7 +288,7 @@ def _controllers():
     for name in ("slosh_siso_sin", "slosh_gimbal_track", "slosh_multimass_siso_robust", "slosh_siso_seed_sin"):
         scn = load_scenario(name)
         plant = scn.build_plant()
-        out[name] = (build_controller(scn, plant), plant, build_reference(scn))
+        out[name] = (scn.build_controller(describe(plant)), plant, scn.build_reference())
     # the seed-like allocation: all six g_hat_ij over (delta, F_T, M), weighted min norm
     d = _raw("slosh_gimbal_track")
     p = d["controller"]["params"]
@@ -305,7 +304,7 @@ def _controllers():
                             upper=float(v + 0.5 * abs(v) + 1e-6), gamma=1e-4) for v in row]
     scn = parse_scenario(d)
     plant = scn.build_plant()
-    out["gimbal_six_g"] = (build_controller(scn, plant), plant, build_reference(scn))
+    out["gimbal_six_g"] = (scn.build_controller(describe(plant)), plant, scn.build_reference())
     return out
 
 
@@ -350,10 +349,10 @@ def test_vanishing_g_hat_yields_a_bounded_command_and_a_counted_warning(caplog):
     scn = parse_scenario(d)
     plant = scn.build_plant()
     with caplog.at_level(logging.WARNING, logger="spline_controller"):
-        ctl = build_controller(scn, plant)     # construction warns about the box
+        ctl = scn.build_controller(describe(plant))     # construction warns about the box
         assert any("admits |g_hat| -> 0" in r.getMessage() for r in caplog.records)
         caplog.clear()
-        r = build_reference(scn).evaluate(0.0)
+        r = scn.build_reference().evaluate(0.0)
         u = ctl.update(0.0, 0.01, plant.default_x0(), r)
     # g_hat = 0: A = [0], mu = g_floor^2, y = 0 * w / mu = 0: a bounded (zero) command
     assert np.all(np.isfinite(u)) and abs(u[0]) <= 1e-12
@@ -374,10 +373,10 @@ def test_rank_deficient_gimbal_estimate_yields_a_bounded_command_and_a_counted_w
         g.update(lower=-1.0e-3)                # a box that admits a zero theta row
     scn = parse_scenario(d)
     plant = scn.build_plant()
-    ctl = build_controller(scn, plant)
+    ctl = scn.build_controller(describe(plant))
     for j in ctl._gm[1]:
         ctl.bank.set_theta(j, np.zeros(ctl.bank.member(j).size))
-    r = build_reference(scn).evaluate(0.0)
+    r = scn.build_reference().evaluate(0.0)
     with caplog.at_level(logging.WARNING, logger="spline_controller"):
         u = ctl.update(0.0, 0.01, plant.default_x0(), r)
     assert np.all(np.isfinite(u))
@@ -394,8 +393,8 @@ def test_seed_siso_vanishing_denominator_is_guarded_and_counted(caplog):
         p[k] = dict(p[k], theta0=0.0, lower=0.0)
     scn = parse_scenario(d)
     plant = scn.build_plant()
-    ctl = build_controller(scn, plant)
-    r = build_reference(scn).evaluate(0.0)
+    ctl = scn.build_controller(describe(plant))
+    r = scn.build_reference().evaluate(0.0)
     with caplog.at_level(logging.WARNING, logger="spline_controller"):
         u = ctl.update(0.0, 0.01, plant.default_x0(), r)
     assert np.isfinite(u[0]) and abs(u[0]) <= ctl.u_max
@@ -503,8 +502,8 @@ def test_lyapunov_function_decreases_as_derived_on_an_ideal_siso_plant():
     ch = p["channels"][0]
     ch["g_hat"][0].update(theta0=0.005)
     ch["f_hat"].update(gamma=5.0)
-    ctl = build_sliding_controller(p, plant, None, "controller.params")
-    ref = build_reference(parse_scenario(d))
+    ctl = build_sliding_controller(p, describe(plant), BuildContext(), "controller.params")
+    ref = parse_scenario(d).build_reference()
     dt = 1e-3
     V, S2 = _lyapunov_run(plant, ctl, ref, [tf, tg], 8.0, dt)
     assert np.max(np.diff(V)) <= 1e-6 * V[0]
@@ -540,8 +539,8 @@ def test_lyapunov_function_decreases_as_derived_on_an_ideal_two_output_plant(g_g
             g.update(sigma=0.0, lower=box_lo[i][j], upper=box_hi[i][j], theta0=0.5 * (lo[i][j] + hi[i][j]),
                      gamma=g_gain)
     d["reference"]["outputs"] = d["reference"]["outputs"][:2]
-    ctl = build_sliding_controller(p, plant, None, "controller.params")
-    ref = build_reference(parse_scenario(d))
+    ctl = build_sliding_controller(p, describe(plant), BuildContext(), "controller.params")
+    ref = parse_scenario(d).build_reference()
     dt = 1e-3
     V, S2 = _lyapunov_run(plant, ctl, ref, tf + [tg[0][0], tg[0][1], tg[1][0], tg[1][1]], horizon, dt)
     assert np.max(np.diff(V)) <= 1e-6 * V[0]
@@ -558,7 +557,7 @@ def _bad(mutate, base="slosh_gimbal_track"):
     d = copy.deepcopy(_raw(base))
     mutate(d)
     scn = parse_scenario(d)
-    build_controller(scn, scn.build_plant())
+    scn.build_controller()
 
 
 @pytest.mark.parametrize("base,mutate,field", [
@@ -585,10 +584,10 @@ def test_malformed_slosh_controller_params_fail_naming_the_field(base, mutate, f
 
 
 def test_slosh_gimbal_track_is_reproducible_bit_for_bit_after_reset():
-    scn = dataclasses.replace(load_scenario("slosh_gimbal_track"), duration=5.0, settle_time=2.0)
+    scn = load_scenario("slosh_gimbal_track").replace(duration=5.0, settle_time=2.0)
     plant = scn.build_plant()
-    ctl = build_controller(scn, plant)
-    ref = build_reference(scn)
+    ctl = scn.build_controller(describe(plant))
+    ref = scn.build_reference()
     a, b = (simulate(plant, ctl, ref, duration=scn.duration, dt=scn.dt, x0=scn.x0(plant)) for _ in range(2))
     np.testing.assert_array_equal(a.u, b.u)
     np.testing.assert_array_equal(a.x, b.x)

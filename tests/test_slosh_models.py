@@ -18,9 +18,9 @@ import pytest
 import sympy as sp
 
 from spline_plant.engine import rk4_step
-from spline_plant.models import slosh_seed as seed
+from spline_plant.models import SLOSH_MODELS as MODELS
+from spline_plant.models import make_model
 from spline_plant.models.slosh import (
-    MODELS,
     SloshGimbal,
     SloshMIMOFull,
     SloshMIMOReduced,
@@ -30,7 +30,7 @@ from spline_plant.models.slosh import (
     SloshSISO,
     closed_forms,
     default_modes,
-    make_model,
+    seed,
 )
 
 P0 = SloshParams()
@@ -50,6 +50,13 @@ def _random_siso_states(rng, n):
     return np.column_stack([
         rng.uniform(-1, 1, n), rng.uniform(-0.5, 0.5, n), rng.uniform(-1.0, 1.0, n), rng.uniform(-3, 3, n)
     ])
+
+
+def _random_points(rng_seed, n, x_scale, u_scale):
+    """``n`` pairs (x, u) drawn from N(0, scale) elementwise by ``default_rng(rng_seed)``, x before u."""
+    rng = np.random.default_rng(rng_seed)
+    for _ in range(n):
+        yield rng.normal(0, x_scale), rng.normal(0, u_scale)
 
 
 @functools.lru_cache(maxsize=None)
@@ -325,21 +332,15 @@ def test_siso_damped_coincides_with_full_mimo_driven_by_FT_and_M_equal_d_FT():
 
 # ----------------------------------------------------------------------------- full MIMO (Sec. 3.2)
 def test_mimo_full_matches_sympy_lagrange_euler_derivation():
-    rng = np.random.default_rng(4)
     mdl = SloshMIMOFull()
-    for _ in range(20):
-        x = rng.normal(0, [5, 2, 1, 0.5, 1.5, 1])
-        u = rng.normal(0, [50, 20])
+    for x, u in _random_points(4, 20, [5, 2, 1, 0.5, 1.5, 1], [50, 20]):
         np.testing.assert_allclose(_nudot_of(mdl, mdl.rhs(0.0, x, u)), _sympy_nudot(mdl, 0.0, x, u),
                                    rtol=1e-9, atol=1e-11)
 
 
 def test_mimo_full_equals_printed_N_and_Gx_once_the_pitch_row_gets_eps_psi_dot():
-    rng = np.random.default_rng(5)
     mdl = SloshMIMOFull()
-    for _ in range(20):
-        x = rng.normal(0, [5, 2, 1, 0.5, 1.5, 1])
-        u = rng.normal(0, [50, 20])
+    for x, u in _random_points(5, 20, [5, 2, 1, 0.5, 1.5, 1], [50, 20]):
         N, Gx, Gu = seed.full_N_Gx_Gu_printed(P0, x)
         ours = _nudot_of(mdl, mdl.rhs(0.0, x, u))
         corrected = Gx + np.array([0.0, 0.0, P0.eps * x[5], 0.0])
@@ -444,11 +445,8 @@ def test_mimo_reduced_satisfies_full_lagrange_euler_rows_with_axial_acceleration
 
 
 def test_mimo_reduced_equals_printed_N_and_Gx_once_the_pitch_row_gets_eps_psi_dot():
-    rng = np.random.default_rng(7)
     mdl = SloshMIMOReduced(v_x=12.0)
-    for _ in range(20):
-        x = rng.normal(0, [2, 1, 0.5, 1.5, 1])
-        u = rng.normal(0, [50, 20])
+    for x, u in _random_points(7, 20, [2, 1, 0.5, 1.5, 1], [50, 20]):
         N, Gx, Gu = seed.reduced_N_Gx_Gu_printed(P0, x, 12.0)
         xd = mdl.rhs(0.0, x, u)
         ours = np.array([xd[0], xd[2], xd[4]])
@@ -501,11 +499,8 @@ def test_gimbal_delta_column_is_F_L_times_FT_column_plus_F_L_p_times_M_column(p_
 
 
 def test_gimbal_full_matches_sympy_lagrange_euler_derivation():
-    rng = np.random.default_rng(9)
     mdl = SloshGimbal(order="full", p=0.8)
-    for _ in range(15):
-        x = rng.normal(0, [5, 2, 1, 0.5, 1.5, 1])
-        u = rng.normal(0, [0.05, 50, 20])
+    for x, u in _random_points(9, 15, [5, 2, 1, 0.5, 1.5, 1], [0.05, 50, 20]):
         np.testing.assert_allclose(_nudot_of(mdl, mdl.rhs(0.0, x, u)), _sympy_nudot(mdl, 0.0, x, u),
                                    rtol=1e-9, atol=1e-11)
 

@@ -10,7 +10,7 @@ not on sleeps.
 """
 from __future__ import annotations
 
-import dataclasses
+import contextlib
 import json
 import os
 import queue
@@ -27,9 +27,9 @@ import pytest
 from spline_msgs_py.bag import read_messages, recover, summary
 from spline_msgs_py.diagnostics import ERROR, OK, WARN, decode_statuses
 from spline_msgs_py.msg import deserialize
-from spline_plant.scenario import load_scenario
 from spline_stack.launch import NodeProcess, launch
 from spline_stack.replay import replay_controller
+from spline_stack.scenario import load_scenario
 from spline_stack.simulate import run_scenario
 
 HELPERS = Path(__file__).parent / "helpers"
@@ -119,7 +119,7 @@ def test_lockstep_networked_run_equals_in_process_and_every_message_is_recorded(
     res = launch(SCN, mode="lockstep", duration=1.0, bag=bag)
     assert res["returncodes"] == {"recorder": 0, "reference": 0, "controller": 0, "plant": 0}
     A = states(bag)
-    ref = run_scenario(dataclasses.replace(load_scenario(SCN), duration=1.0))
+    ref = run_scenario(load_scenario(SCN).replace(duration=1.0))
     assert A.shape == (1001, 3)
     np.testing.assert_array_equal(A[:, 0], ref.t)  # exact sample times
     assert np.max(np.abs(A[:, 1] - ref.x[:, 0])) <= 1e-9
@@ -174,7 +174,7 @@ def start_launch(tmp_path: Path, name: str, *args: str) -> tuple[subprocess.Pope
 
 @pytest.mark.parametrize("kind", ["wrong_length", "nonfinite", "bad_label", "no_layout"])
 def test_bad_messages_on_every_input_topic_are_rejected_and_counted(tmp_path, kind):
-    from spline_plant.nodes.common import layouts_for
+    from spline_msgs_py.node import layouts_for
 
     scn = load_scenario(SCN)
     lay = layouts_for(scn.build_plant(), 1)
@@ -226,7 +226,7 @@ def _bad_messages_run(launcher, bag, scn, lay, kind):
     _, first = np.unique(A[:, 0], return_index=True)  # lockstep retransmissions repeat a sample
     A = A[np.sort(first)]
     assert len(A) > plant_steps > 100
-    ref = run_scenario(dataclasses.replace(scn, duration=round((len(A) - 1) * scn.dt, 6)))
+    ref = run_scenario(scn.replace(duration=round((len(A) - 1) * scn.dt, 6)))
     assert np.max(np.abs(A[:, 1] - ref.x[:, 0])) <= 1e-9
 
 
@@ -424,13 +424,14 @@ def test_nodes_read_a_ros2_parameter_file(tmp_path):
                         str(bad)], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "mode:" in r.stderr
     # the shipped file is valid: the reference node starts and reports READY (no subscribers needed)
-    p = subprocess.Popen([sys.executable, "-m", "spline_controller.nodes.reference_node", "--ros-args",
-                          "--params-file", str(params)], stdout=subprocess.PIPE, text=True)
-    try:
-        assert p.stdout.readline().startswith("READY")
-    finally:
-        p.send_signal(signal.SIGINT)
-        assert p.wait(30) == 0
+    with description_source():
+        p = subprocess.Popen([sys.executable, "-m", "spline_controller.nodes.reference_node", "--ros-args",
+                              "--params-file", str(params)], stdout=subprocess.PIPE, text=True)
+        try:
+            assert p.stdout.readline().startswith("READY")
+        finally:
+            p.send_signal(signal.SIGINT)
+            assert p.wait(30) == 0
 
 
 @pytest.mark.parametrize("name,duration", [("adaptive_fg", 0.5), ("slosh_siso_sin", 2.0), ("slosh_gimbal_track", 2.0),
@@ -440,7 +441,7 @@ def test_every_system_runs_as_the_node_stack_and_equals_in_process(tmp_path, nam
     res = launch(name, mode="lockstep", duration=duration, bag=bag)
     assert res["returncodes"] == {"recorder": 0, "reference": 0, "controller": 0, "plant": 0}
     scn = load_scenario(name)
-    ref = run_scenario(dataclasses.replace(scn, duration=duration))
+    ref = run_scenario(scn.replace(duration=duration))
     A = states(bag)
     assert A.shape[0] == len(ref.t)
     np.testing.assert_array_equal(A[:, 0], ref.t)
@@ -457,7 +458,7 @@ def test_analyze_of_a_recording_gives_the_simulate_metrics(tmp_path):
     bag = tmp_path / "bag"
     launch(name, mode="lockstep", duration=duration, bag=bag)
     rec = analyze(bag, tmp_path / "an")
-    scn = dataclasses.replace(load_scenario(name), duration=duration)
+    scn = load_scenario(name).replace(duration=duration)
     sim = write_outputs(scn, run_scenario(scn), tmp_path / "sim")
     for key in ("rms_e", "max_abs_e", "max_abs_u", "max_abs_x"):
         np.testing.assert_allclose(rec[key], sim[key], rtol=1e-9, atol=1e-12)
@@ -474,6 +475,8 @@ def test_node_ends_on_a_signal_with_exit_0_a_final_status_and_no_traceback(name,
     from spline_stack.launch import NODE_MODULES
 
     obs = observer("/diagnostics", "/plant/state")
+    source = description_source() if name != "plant" else contextlib.nullcontext()
+    source.__enter__()
     p = subprocess.Popen([sys.executable, "-m", NODE_MODULES[name], "--ros-args", "-p", f"scenario:={SCN}",
                           "-p", "mode:=lockstep"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -492,3 +495,68 @@ def test_node_ends_on_a_signal_with_exit_0_a_final_status_and_no_traceback(name,
         obs.stop()
         if p.poll() is None:
             p.kill()
+        source.__exit__(None, None, None)
+
+
+@contextlib.contextmanager
+def description_source():
+    """A process that publishes the scenario's plant description (latched), as the plant node
+    does, for tests of the controller or reference alone."""
+    p = subprocess.Popen([sys.executable, str(Path(__file__).parent / "helpers" / "plant_description.py"), SCN],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert p.stdout.readline().startswith("READY"), p.stderr.read() if p.poll() is not None else ""
+        yield p
+    finally:
+        p.send_signal(signal.SIGINT)
+        try:
+            p.wait(30)
+        except subprocess.TimeoutExpired:
+            p.kill()
+
+
+def test_nodes_may_start_in_any_order_the_controller_and_reference_wait_for_the_description(tmp_path):
+    """Controller and reference first, the plant last: they wait for ``/plant/description`` and the
+    lockstep run still equals the in-process one."""
+    from spline_stack.launch import NODE_MODULES
+
+    scn_path = str(Path(load_scenario(SCN).source).resolve())
+    common = ["-p", f"scenario:={scn_path}", "-p", "mode:=lockstep", "-p", "duration:=0.5"]
+    procs = {n: subprocess.Popen([sys.executable, "-m", NODE_MODULES[n], "--ros-args", *common],
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for n in ("controller", "reference")}
+    try:
+        plant = subprocess.run([sys.executable, "-m", NODE_MODULES["plant"], "--ros-args", *common,
+                                "-p", "wait_for_subscribers:=2", "-p", "wait_for_command_publishers:=1",
+                                "-p", "wait_for_nodes:=[controller,reference]"],
+                               capture_output=True, text=True, timeout=120)
+        assert plant.returncode == 0, plant.stderr
+        for n in ("controller", "reference"):  # both were READY: they had built from the description
+            assert procs[n].stdout.readline().startswith("READY"), n
+        done = json.loads(next(ln for ln in plant.stdout.splitlines() if "plant_done" in ln))["plant_done"]
+        assert done["steps"] == round(0.5 / load_scenario(SCN).dt)
+        assert done["safe_steps"] == 0 and done["deadline_misses"] == 0
+    finally:
+        for p in procs.values():
+            p.send_signal(signal.SIGINT)
+            p.wait(30)
+
+
+def test_a_controller_without_a_plant_fails_naming_the_description_topic():
+    r = subprocess.run([sys.executable, "-m", "spline_controller.nodes.controller_node", "--ros-args",
+                        "-p", f"scenario:={SCN}", "-p", "description_timeout:=1.0"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2
+    assert "/plant/description: no plant description within description_timeout=1.0 s" in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_plant_rejects_a_safe_command_of_the_wrong_length_at_start_up():
+    n_inputs = load_scenario(SCN).build_plant().n_inputs
+    values = [float(i + 1) for i in range(n_inputs + 1)]  # neither one value nor one per input
+    r = subprocess.run([sys.executable, "-m", "spline_plant.nodes.plant_node", "--ros-args", "-p", f"scenario:={SCN}",
+                        "-p", f"safe_command:=[{','.join(map(str, values))}]"], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert "safe_command:" in r.stderr and f"expected {n_inputs} value" in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr, r.stderr

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from spline_plant.models.synthetic_jet import (
+from spline_plant.models.aircraft.synthetic_jet import (
     JetFlag,
     NonInvertibleError,
     SyntheticJet,

@@ -21,20 +21,21 @@ from spline_plant.analysis import (
     invariant_zeros,
     linearize,
     relative_degree,
+    siso_zero_dynamics_energy,
     zero_dynamics_report,
 )
-from spline_plant.analysis.slosh_report import siso_zero_dynamics_energy, write_zero_dynamics_artifacts
 from spline_plant.engine import ControlAffinePlant, Signals
-from spline_plant.models import slosh_seed as seed
+from spline_plant.models import SLOSH_MODELS as MODELS
 from spline_plant.models.slosh import (
-    MODELS,
     SloshGimbal,
     SloshMIMOFull,
     SloshMIMOReduced,
     SloshMultiMass,
     SloshParams,
     SloshSISO,
+    seed,
 )
+from spline_stack.zero_dynamics_plots import write_zero_dynamics_artifacts
 
 
 class LinearPlant(ControlAffinePlant):

@@ -10,7 +10,6 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>spline_msgs_py</exec_depend>
-  <exec_depend>spline_plant</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -13,6 +13,8 @@ import json
 import math
 import sys
 
+from procs import node_lifetime
+
 from spline_msgs_py import runtime
 
 P = runtime.Parameter
@@ -22,9 +24,14 @@ def main() -> int:
     scenario = sys.argv[1]
     runtime.init(args=["--ros-args", "-p", f"scenario:={scenario}"])
     from spline_controller.nodes.controller_node import ControllerNode
+    from spline_msgs_py.node import publish_description
+    from spline_stack.scenario import load_scenario
 
+    # the plant's description, which the controller builds from (published in this process)
+    source = runtime.Node("plant")
+    source.description_pub = publish_description(source, load_scenario(scenario).plant_description)
     node = ControllerNode()
-    try:
+    with node_lifetime(node, runtime.shutdown):
         start = dict(node.controller.tunables())
         single = [
             ("valid", P("gain.f_hat.gamma", value=0.0)),
@@ -46,9 +53,6 @@ def main() -> int:
         out = {"backend": runtime.BACKEND, "start": start, "results": results, "params": params,
                "tunables": node.controller.tunables(), "counters": node.counters()}
         print("RESULT", json.dumps(out), flush=True)
-    finally:
-        node.destroy_node()
-        runtime.shutdown()
     return 0
 
 

@@ -24,6 +24,7 @@ from graph_common import (
     ADAPTER_NAMESPACE, ADAPTER_NODE, RCLPY_NODE, RCLPY_TOPIC, array_sample, diagnostics_sample,
 )
 from procs import args_after
+from rt_common import spin_until_stopped
 
 from spline_msgs_py import msg, runtime
 
@@ -72,10 +73,7 @@ def main() -> int:
         array_pub.publish(array_sample(k))
         diag_pub.publish(diagnostics_sample(k))
     print(f"SENT {count}", flush=True)
-    runtime.spin(node)
-    node.destroy_node()
-    runtime.shutdown()
-    return 0
+    return spin_until_stopped(node)
 
 
 if __name__ == "__main__":

@@ -12,6 +12,7 @@ import sys
 import threading
 
 import rclpy
+from procs import node_lifetime
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -43,13 +44,8 @@ def main() -> int:
 
     node.create_timer(0.02, tick)
     print("READY", flush=True)
-    try:
+    with node_lifetime(node, rclpy.try_shutdown, quiet=(KeyboardInterrupt, ExternalShutdownException)):
         rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
     return 0
 
 

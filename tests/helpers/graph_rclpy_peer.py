@@ -31,7 +31,7 @@ from geometry_msgs.msg import Vector3
 from graph_common import (
     ADAPTER_NAMESPACE, ADAPTER_NODE, EXPECTED_TOPICS, RCLPY_NODE, RCLPY_TOPIC, describe_diagnostics, vector_sample,
 )
-from procs import args_after
+from procs import args_after, node_lifetime
 from rclpy.executors import ExternalShutdownException
 from std_msgs.msg import Float64MultiArray
 
@@ -71,7 +71,7 @@ def main() -> int:
     adapter = (ADAPTER_NODE, ADAPTER_NAMESPACE)
     stage = "nodes"
     deadline = time.monotonic() + 60.0
-    try:
+    with node_lifetime(node, rclpy.try_shutdown, quiet=(KeyboardInterrupt, ExternalShutdownException)):
         while rclpy.ok():
             rclpy.spin_once(node, timeout_sec=0.02)
             if stage == "nodes" and adapter in node.get_node_names_and_namespaces():
@@ -92,11 +92,6 @@ def main() -> int:
             if stage in ("nodes", "info") and time.monotonic() > deadline:
                 print(f"TIMEOUT {stage} {node.get_node_names_and_namespaces()}", flush=True)
                 return 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
     return 0
 
 

@@ -1,7 +1,9 @@
 """Test helper process: publishes bad messages onto one topic.
 
 usage: injector.py TOPIC KIND COUNT RATE_HZ LABEL N SUBSCRIBERS
-KIND in wrong_length, nonfinite, bad_label, no_layout. Waits for SUBSCRIBERS subscribers, publishes COUNT messages, prints {"sent": COUNT}.
+KIND in wrong_length, nonfinite, bad_label, no_layout. Waits for SUBSCRIBERS subscribers, publishes
+COUNT messages, prints {"sent": COUNT}, then keeps its writer until SIGINT/SIGTERM: a reader that
+matched this writer late still gets every message by retransmission.
 """
 import json
 import math
@@ -10,7 +12,7 @@ import time
 
 from spline_msgs_py import runtime, topics
 from spline_msgs_py.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
-from spline_plant.nodes.common import writer_qos
+from spline_msgs_py.node import writer_qos
 
 
 def _dim(label: str, n: int) -> MultiArrayDimension:
@@ -45,8 +47,11 @@ def main() -> int:
     for i in range(count):
         pub.publish(bad(kind, label, n, 1e-3 * i))
         time.sleep(1.0 / rate)
-    time.sleep(0.2)
     print(json.dumps({"sent": count}), flush=True)
+    try:
+        runtime.spin(node)
+    except KeyboardInterrupt:
+        pass
     node.destroy_node()
     runtime.shutdown()
     return 0

@@ -11,6 +11,7 @@ runtime's own loopback-only default is what is exercised.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import queue
 import random
@@ -20,7 +21,7 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 HELPERS = Path(__file__).resolve().parent
 _rng = random.Random(os.getpid() ^ time.time_ns())
@@ -138,3 +139,18 @@ def args_after(argv: Sequence[str], flag: str, default: str) -> str:
     if flag in argv:
         return argv[argv.index(flag) + 1]
     return default
+
+
+@contextlib.contextmanager
+def node_lifetime(node: Any, shutdown: Callable[[], object], *,
+                  quiet: tuple[type[BaseException], ...] = ()) -> Iterator[Any]:
+    """A helper's ``with`` block around the life of ``node``: afterwards (on an error too) the node
+    is destroyed and ``shutdown()`` called.  An exception of a type in ``quiet`` (the
+    ``KeyboardInterrupt`` of a SIGINT) ends the block as a normal stop."""
+    try:
+        yield node
+    except quiet:
+        pass
+    finally:
+        node.destroy_node()
+        shutdown()

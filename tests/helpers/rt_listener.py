@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 
 from procs import args_after
-from rt_common import LAYOUT
+from rt_common import LAYOUT, exit_unmatched, spin_until_stopped
 
 from spline_msgs_py import msg, runtime
 from spline_msgs_py.convert import decode
@@ -44,16 +44,9 @@ def main() -> int:
     sub = node.create_subscription(msg_type, topic, on_msg, QosProfile(depth=depth), raw=raw)
     print("READY", flush=True)
     if not sub.wait_for_publishers(1, timeout_sec=30.0):
-        stopped = not runtime.ok()  # SIGINT/SIGTERM while waiting: a normal exit
-        if not stopped:
-            print("NO PUBLISHER", flush=True)
-        runtime.shutdown()
-        return 0 if stopped else 1
+        return exit_unmatched("PUBLISHER")
     print(f"MATCHED pubs={node.count_publishers(topic)}", flush=True)
-    runtime.spin(node)
-    node.destroy_node()
-    runtime.shutdown()
-    return 0
+    return spin_until_stopped(node)
 
 
 if __name__ == "__main__":

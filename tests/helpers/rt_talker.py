@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 
 from procs import args_after
-from rt_common import LAYOUT, sample, string_sample
+from rt_common import LAYOUT, exit_unmatched, sample, spin_until_stopped, string_sample
 
 from spline_msgs_py import msg, runtime
 from spline_msgs_py.convert import encode
@@ -30,11 +30,7 @@ def main() -> int:
     pub = node.create_publisher(msg_type, topic, QosProfile(depth=depth))
     print("READY", flush=True)
     if not pub.wait_for_subscriptions(1, timeout_sec=30.0):
-        stopped = not runtime.ok()  # SIGINT/SIGTERM while waiting: a normal exit
-        if not stopped:
-            print("NO SUBSCRIBER", flush=True)
-        runtime.shutdown()
-        return 0 if stopped else 1
+        return exit_unmatched("SUBSCRIBER")
     print(f"MATCHED subs={node.count_subscribers(topic)}", flush=True)
     if sys.stdin.readline().strip() != "go":
         return 1
@@ -54,10 +50,7 @@ def main() -> int:
             print(f"SENT {k}", flush=True)
 
     node.create_timer(period, tick)
-    runtime.spin(node)
-    node.destroy_node()
-    runtime.shutdown()
-    return 0
+    return spin_until_stopped(node)
 
 
 if __name__ == "__main__":

@@ -8,6 +8,8 @@ per status, the counters as a name -> value dict.
 import json
 import sys
 
+from procs import node_lifetime
+
 from spline_msgs_py import runtime, topics
 from spline_msgs_py.diagnostics import decode_statuses
 
@@ -40,13 +42,8 @@ def main() -> int:
     for spec, every in specs:
         node.create_subscription(spec.msg_type, spec.name, make(spec, every), spec.qos)
     print(json.dumps({"ready": True}), flush=True)
-    try:
+    with node_lifetime(node, runtime.shutdown, quiet=(KeyboardInterrupt,)):
         runtime.spin(node)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        node.destroy_node()
-        runtime.shutdown()
     return 0
 
 

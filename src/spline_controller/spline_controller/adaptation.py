@@ -48,6 +48,14 @@ def _vector(name: str, v: ArrayLike | float, n: int) -> FloatArray:
     return a.copy()
 
 
+def _nonneg_gain(name: str, meaning: str, value: float) -> float:
+    """``value`` as a float; ValueError naming ``name`` unless it is finite and ``>= 0``."""
+    v = float(value)
+    if not math.isfinite(v) or v < 0:
+        raise ValueError(f"{name}: {meaning} must be finite and >= 0, got {value}")
+    return v
+
+
 class AdaptiveSpline:
     """An adaptive B-spline approximator with box projection.
 
@@ -98,9 +106,7 @@ class AdaptiveSpline:
             raise ValueError("lower, upper: need lower <= upper component-wise")
         if np.any(self._theta0 < self.lower) or np.any(self._theta0 > self.upper):
             raise ValueError("theta0: initial estimate lies outside the projection box")
-        if not math.isfinite(sigma) or sigma < 0:
-            raise ValueError(f"sigma: leakage must be finite and >= 0, got {sigma}")
-        self.sigma = float(sigma)
+        self.sigma = _nonneg_gain("sigma", "leakage", sigma)
         self.anchor = self._theta0.copy() if anchor is None else _vector("anchor", anchor, n)
         if np.any(self.anchor < self.lower) or np.any(self.anchor > self.upper):
             raise ValueError("anchor: sigma-modification anchor lies outside the projection box")
@@ -167,9 +173,7 @@ class AdaptiveSpline:
         ValueError
             If ``gamma`` is not finite or negative.
         """
-        v = float(gamma)
-        if not math.isfinite(v) or v < 0:
-            raise ValueError(f"gamma: adaptation gain must be finite and >= 0, got {gamma}")
+        v = _nonneg_gain("gamma", "adaptation gain", gamma)
         self.gamma = np.full(self.size, v)
         self._g0 = v
         self._frozen = v == 0.0
@@ -187,9 +191,7 @@ class AdaptiveSpline:
         ValueError
             If ``sigma`` is not finite or negative.
         """
-        v = float(sigma)
-        if not math.isfinite(v) or v < 0:
-            raise ValueError(f"sigma: leakage must be finite and >= 0, got {sigma}")
+        v = _nonneg_gain("sigma", "leakage", sigma)
         if v == self.sigma:
             return
         leaky = v > 0.0

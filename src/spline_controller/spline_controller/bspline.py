@@ -22,11 +22,14 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._kernels import cox_de_boor_py, locate_py
+
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
 __all__ = [
     "cardinal_bspline",
+    "cubic_sparse",
     "UniformBSplineBasis",
     "TensorBSplineBasis",
     "fit_interpolate",
@@ -70,40 +73,32 @@ def _check_order(k: int) -> int:
     return int(k)
 
 
+def _cubic_local(u: float) -> list[float]:
+    """The four nonzero cubic (``k = 4``) values at local coordinate ``u``: closed form (2.2)."""
+    v = 1.0 - u
+    u2 = u * u
+    u3 = u2 * u
+    return [v * v * v / 6.0, (3.0 * u3 - 6.0 * u2 + 4.0) / 6.0,
+            (-3.0 * u3 + 3.0 * u2 + 3.0 * u + 1.0) / 6.0, u3 / 6.0]
+
+
 def _local_values(u: float, k: int, nu: int) -> list[float]:
     """The ``k`` nonzero order-``k`` uniform B-spline values (or ``nu``-th derivatives w.r.t. the
     scaled variable) on one unit interval, at local coordinate ``u`` in ``[0, 1]``.
 
-    Entry ``r`` belongs to the function whose support starts ``k - 1 - r`` intervals to the left.
-    Cox-de Boor on unit knots: ``new[r] = ((u + p-1-r) old[r-1] + (r+1-u) old[r]) / (p-1)``;
-    the derivative is ``d/ds B_{j,p} = B_{j,p-1} - B_{j+1,p-1}``.
+    Entry ``r`` belongs to the function whose support starts ``k - 1 - r`` intervals to the left
+    (Cox-de Boor on unit knots, :func:`~spline_controller._kernels.cox_de_boor_py`; the cubic
+    values by their closed form).
     """
-    if k == 4 and nu == 0:  # cubic closed form (2.2) on one interval, the common case
-        v = 1.0 - u
-        u2 = u * u
-        u3 = u2 * u
-        return [v * v * v / 6.0, (3.0 * u3 - 6.0 * u2 + 4.0) / 6.0,
-                (-3.0 * u3 + 3.0 * u2 + 3.0 * u + 1.0) / 6.0, u3 / 6.0]
-    vals = [1.0]
-    top = k - nu
-    if top < 1:
-        return [0.0] * k
-    for p in range(2, top + 1):
-        inv = 1.0 / (p - 1)
-        new = [0.0] * p
-        for r in range(p):
-            left = vals[r - 1] if r >= 1 else 0.0
-            right = vals[r] if r < p - 1 else 0.0
-            new[r] = ((u + p - 1 - r) * left + (r + 1 - u) * right) * inv
-        vals = new
-    for p in range(top + 1, k + 1):
-        new = [0.0] * p
-        for r in range(p):
-            left = vals[r - 1] if r >= 1 else 0.0
-            right = vals[r] if r < p - 1 else 0.0
-            new[r] = left - right
-        vals = new
-    return vals
+    if k == 4 and nu == 0:  # the common case
+        return _cubic_local(u)
+    return cox_de_boor_py(u, k, nu, [0.0] * k, [0.0] * k)
+
+
+def cubic_sparse(x: float, a: float, scale: float, n: int) -> tuple[int, list[float]]:
+    """:meth:`UniformBSplineBasis.sparse` of an order-4 basis given by ``(a, scale, n)``."""
+    i, u = locate_py(x, a, scale, n)
+    return i, _cubic_local(u)
 
 
 class UniformBSplineBasis:
@@ -157,13 +152,7 @@ class UniformBSplineBasis:
     def locate(self, x: float) -> tuple[int, float]:
         """Interval index ``i`` in ``0 .. n-1`` and local coordinate ``u`` in ``[0, 1]`` of the
         clamped input; the nonzero functions are ``i .. i + k - 1``."""
-        s = (x - self.a) * self.scale
-        if s <= 0.0:
-            return 0, 0.0
-        if s >= self.n:
-            return self.n - 1, 1.0
-        i = int(s)
-        return i, s - i
+        return locate_py(x, self.a, self.scale, self.n)
 
     def sparse(self, x: float, nu: int = 0) -> tuple[int, list[float]]:
         """Nonzero basis values at scalar ``x``.
@@ -176,7 +165,7 @@ class UniformBSplineBasis:
             ``phi_start .. phi_{start+k-1}`` at ``x`` (or their ``nu``-th derivative w.r.t.
             ``x``; zero outside ``[a, b]`` because the input is clamped there).
         """
-        i, u = self.locate(x)
+        i, u = locate_py(x, self.a, self.scale, self.n)
         vals = _local_values(u, self.k, nu)
         if nu:
             s = (x - self.a) * self.scale

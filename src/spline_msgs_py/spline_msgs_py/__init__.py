@@ -1,5 +1,6 @@
 """spline_msgs_py."""
 
-from .convert import MessageRejected, SplineMsgsError
+from .convert import MessageRejected
+from .errors import SplineMsgsError
 
 __all__ = ["SplineMsgsError", "MessageRejected"]

@@ -44,15 +44,13 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from .errors import SplineMsgsError
+
 __all__ = [
     "SplineMsgsError", "MessageRejected", "WrongLength", "LabelMismatch", "NonFinite",
     "MalformedLayout", "REJECT_REASONS", "SignalLayout", "TIME_ELEMENT", "encode", "decode", "encode_cdr",
     "clock_cdr", "CDR_HEADER", "float64_multiarray_cdr", "clock_message_cdr",
 ]
-
-
-class SplineMsgsError(Exception):
-    """Root of every exception raised by ``spline_msgs_py``."""
 
 
 class MessageRejected(SplineMsgsError):

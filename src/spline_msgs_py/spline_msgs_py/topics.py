@@ -12,7 +12,7 @@ Profiles
 ``DEFAULT``      reliable, volatile, keep-last 10 (ROS 2's default) -- signals;
 ``DIAGNOSTICS``  reliable, transient-local, keep-last 1 -- a late joiner (a
                  recorder, ``ros2 topic echo /diagnostics``) gets every node's latest
-                 status at once (one writer per node);
+                 status at once (one writer per node); also ``/plant/description``;
 ``CLOCK``        reliable, volatile, keep-last 10 -- so a recorder keeps every sample;
                  rclpy's time source and ``rclcpp::ClockQoS`` subscribe best-effort, and a
                  best-effort reader matches a reliable writer, so ROS 2 nodes still connect.
@@ -30,50 +30,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from .qos import QosProfile
+
 __all__ = [
     "QosProfile", "DEFAULT", "DIAGNOSTICS", "CLOCK", "CLOCK_READER", "SENSOR_DATA", "TopicSpec", "TOPICS",
     "PLANT_STATE", "REFERENCE", "CONTROLLER_COMMAND", "CLOCK_TOPIC", "DIAGNOSTICS_TOPIC",
     "spec_for", "SIGNAL_TYPE", "DIAGNOSTICS_TYPE",
 ]
-
-RELIABILITIES = ("reliable", "best_effort")
-DURABILITIES = ("volatile", "transient_local")
-HISTORIES = ("keep_last", "keep_all")
-
-
-@dataclass(frozen=True)
-class QosProfile:
-    """A backend-neutral QoS profile (the runtime maps it to rclpy or Cyclone QoS).
-
-    Parameters
-    ----------
-    reliability : {"reliable", "best_effort"}
-    durability : {"volatile", "transient_local"}
-    history : {"keep_last", "keep_all"}
-    depth : int
-        History depth (>= 1; ignored for ``keep_all``).
-
-    Raises
-    ------
-    ValueError
-        If a field has a value outside the choices (the message names the field).
-    """
-
-    reliability: str = "reliable"
-    durability: str = "volatile"
-    history: str = "keep_last"
-    depth: int = 10
-
-    def __post_init__(self) -> None:
-        if self.reliability not in RELIABILITIES:
-            raise ValueError(f"reliability: {self.reliability!r} not in {RELIABILITIES}")
-        if self.durability not in DURABILITIES:
-            raise ValueError(f"durability: {self.durability!r} not in {DURABILITIES}")
-        if self.history not in HISTORIES:
-            raise ValueError(f"history: {self.history!r} not in {HISTORIES}")
-        if not isinstance(self.depth, int) or isinstance(self.depth, bool) or self.depth < 1:
-            raise ValueError(f"depth: must be an int >= 1, got {self.depth!r}")
-
 
 #: ROS 2 default (rmw_qos_profile_default): reliable, volatile, keep-last 10.
 DEFAULT = QosProfile("reliable", "volatile", "keep_last", 10)
@@ -119,6 +82,7 @@ class TopicSpec:
     best_effort_readers: bool = False
 
     def __post_init__(self) -> None:
+        self.qos.check_endpoint()
         if not self.name.startswith("/") or self.name.endswith("/") or "//" in self.name:
             raise ValueError(f"name: {self.name!r} must be an absolute ROS name like '/plant/state'")
         if self.msg_type_name.count("/") != 2:
@@ -170,13 +134,16 @@ CONTROLLER_COMMAND = TopicSpec("/controller/command", SIGNAL_TYPE, DEFAULT,
                                "control input u computed for sample time t (signal convention)")
 CLOCK_TOPIC = TopicSpec("/clock", "rosgraph_msgs/msg/Clock", CLOCK, "simulation time (use_sim_time)",
                         best_effort_readers=True)
+PLANT_DESCRIPTION = TopicSpec("/plant/description", "std_msgs/msg/String", DIAGNOSTICS,
+                              "the plant's model name, signal names and units, and nominal data as JSON "
+                              "(spline_msgs_py.description); latched, published once")
 DIAGNOSTICS_TOPIC = TopicSpec("/diagnostics", DIAGNOSTICS_TYPE, DIAGNOSTICS,
                               "node counters as diagnostic_msgs/DiagnosticArray, one status per node "
                               "(ROS 2 convention; latched per writer)")
 
 #: Every topic of the stack, by name.
 TOPICS: dict[str, TopicSpec] = {s.name: s for s in (
-    PLANT_STATE, REFERENCE, CONTROLLER_COMMAND, CLOCK_TOPIC, DIAGNOSTICS_TOPIC)}
+    PLANT_STATE, REFERENCE, CONTROLLER_COMMAND, CLOCK_TOPIC, PLANT_DESCRIPTION, DIAGNOSTICS_TOPIC)}
 
 
 def spec_for(name: str) -> TopicSpec:

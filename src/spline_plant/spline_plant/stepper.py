@@ -12,12 +12,13 @@ The plant publishes ``x_k``; the controller answers with a command tagged ``t_k`
 
 In realtime mode the node advances on a fixed-rate timer, so a command has one period to arrive.
 In lockstep mode it advances as soon as the command for ``t_k`` arrives, which reproduces the
-in-process :func:`spline_plant.engine.simulate` exactly.
+in-process closed loop (:func:`spline_stack.closed_loop.simulate`) exactly.
 """
 from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -26,9 +27,44 @@ from .engine import ControlAffinePlant
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["StepperConfig", "PlantStepper", "ON_TIME", "LATE", "SAFE"]
+__all__ = ["StepperConfig", "PlantStepper", "safe_command_values", "ON_TIME", "LATE", "SAFE"]
 
 ON_TIME, LATE, SAFE = "on_time", "late", "safe"
+
+
+def safe_command_values(values: Sequence[float], input_names: Sequence[str]) -> tuple[float, ...]:
+    """The safe command from the ``safe_command`` parameter.
+
+    Parameters
+    ----------
+    values : sequence of float
+        One value per input, in the order of ``input_names``; or a single value, applied to
+        every input (the default ``[0.0]``: no actuation).
+    input_names : sequence of str
+        Names of the plant's inputs (``plant.inputs.names``).
+
+    Returns
+    -------
+    tuple of float
+        Shape ``(len(input_names),)``.
+
+    Raises
+    ------
+    ValueError
+        For any other number of values, or a non-finite value; the message names
+        ``safe_command``, the expected length and the inputs.
+    """
+    n = len(input_names)
+    names = ", ".join(input_names) or "none"
+    vals = [float(v) for v in values]
+    if len(vals) == 1:
+        vals *= n
+    elif len(vals) != n:
+        raise ValueError(f"safe_command: expected {n} value{'s' if n != 1 else ''}, one per input ({names}), or a single value "
+                         f"for all; got {len(vals)}: {[float(v) for v in values]}")
+    if not all(math.isfinite(v) for v in vals):
+        raise ValueError(f"safe_command: must be finite, got {[float(v) for v in values]} (inputs: {names})")
+    return tuple(vals)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -15,8 +15,8 @@ import numpy as np
 
 from spline_msgs_py import topics
 from spline_msgs_py.bag import read_messages, summary
-from spline_msgs_py.diagnostics import LEVEL_NAMES, decode_statuses
 from spline_msgs_py.convert import SignalLayout
+from spline_msgs_py.diagnostics import LEVEL_NAMES, decode_statuses
 from spline_msgs_py.msg import deserialize
 
 from . import plots
@@ -122,7 +122,6 @@ def analyze(directory: str | Path, out: str | Path) -> dict[str, Any]:
     t = st.t
     ref = rec.signals.get("/reference")
     cmd = rec.signals.get("/controller/command")
-    p = len(ynames)
     yd = np.full_like(y, np.nan)
     if ref is not None:
         r_all = _align(t, ref.t, ref.values)
@@ -170,7 +169,7 @@ def analyze(directory: str | Path, out: str | Path) -> dict[str, Any]:
 def _controller_report(directory, t, x, u, y, yd, ref, out: Path, title: str) -> dict[str, Any]:
     """Controller-specific metrics and figures (``spline_stack.reports``), with the controller's
     internal signals recovered by replaying it offline on the recorded states and references."""
-    from spline_plant.engine import SimResult
+    from .closed_loop import SimResult
 
     from .replay import scenario_from_bag
     from .reports import needs_extras, replay_extras, report

@@ -6,7 +6,7 @@ import json
 import sys
 from pathlib import Path
 
-from spline_plant.scenario import ScenarioError, list_scenarios, load_scenario
+from .scenario import ScenarioError, list_scenarios, load_scenario
 
 __all__ = ["main"]
 
@@ -60,7 +60,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def _cmd_zero_dynamics(args: argparse.Namespace) -> int:
-    from spline_plant.analysis.slosh_report import write_zero_dynamics_artifacts
+    from .zero_dynamics_plots import write_zero_dynamics_artifacts
 
     point = [float(v) for v in args.point.split(",")] if args.point else None
     out = Path(args.out or Path("out") / f"{args.model}_zero_dynamics")
@@ -69,10 +69,20 @@ def _cmd_zero_dynamics(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_lqr(args: argparse.Namespace) -> int:
+def lqr_report_for_model(model: str) -> dict:
+    """:func:`spline_controller.design.lqr.lqr_report` for a plant model with ``A`` and ``B``."""
     from spline_controller.design.lqr import lqr_report
+    from spline_plant.description import describe
+    from spline_plant.models import make_model
 
-    print(json.dumps(lqr_report(args.model), indent=2))
+    desc = describe(make_model(model), model)
+    if "A" not in desc.nominal or "B" not in desc.nominal:
+        raise ValueError(f"model: {model!r} is not a linear model (no A, B) for the LQR design")
+    return lqr_report(desc.get("A"), desc.get("B"), model)
+
+
+def _cmd_lqr(args: argparse.Namespace) -> int:
+    print(json.dumps(lqr_report_for_model(args.model), indent=2))
     return 0
 
 

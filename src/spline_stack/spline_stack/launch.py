@@ -3,12 +3,16 @@
 Start order, each step gated on an event rather than a delay:
 
 1. recorder (prints ``READY recorder`` once its subscriptions exist);
-2. reference and controller (``READY`` once their publishers see the recorder and, for the
-   controller, the reference publisher);
-3. plant, which publishes ``x_0`` only when ``/plant/state`` has three subscribers, among them
-   the recorder, the controller and the reference by name (so that another subscriber, a
-   ``ros2 topic echo``, cannot start the run before the recorder listens), and its
-   ``/controller/command`` subscription sees the controller.
+2. plant, which publishes its description on ``/plant/description`` (latched) at once, and
+   ``x_0`` only when ``/plant/state`` has three subscribers, among them the recorder, the
+   controller and the reference by name (so that another subscriber, a ``ros2 topic echo``,
+   cannot start the run before the recorder listens), and its ``/controller/command``
+   subscription sees the controller;
+3. reference and controller, which build themselves from the plant's description and subscribe
+   to ``/plant/state`` last, once their own links are matched (the reference's writer sees the
+   recorder and the controller; the controller's sees the recorder and the plant, and its
+   reader the reference), then print ``READY``. So the plant, which waits for both among its
+   subscribers by name, cannot start the run before the whole loop is connected.
 
 The plant exits at the end of the run; the launcher then stops the controller and reference
 (SIGINT), and the recorder last, which finalises the bag. SIGINT to the launcher does the same
@@ -42,6 +46,8 @@ from pathlib import Path
 
 from spline_msgs_py.msg._backend import BACKENDS, backend_for
 
+from .errors import StackError
+
 __all__ = ["LaunchError", "NodeProcess", "launch", "node_command", "node_backends", "describe_exit"]
 
 NODE_MODULES = {
@@ -52,7 +58,7 @@ NODE_MODULES = {
 }
 
 
-class LaunchError(RuntimeError):
+class LaunchError(StackError, RuntimeError):
     pass
 
 
@@ -122,7 +128,9 @@ class NodeProcess:
             self.output.append(line.rstrip("\n"))
             self.lines.put(line)
 
-    def wait_line(self, prefix: str, timeout: float) -> str:
+    def wait_line(self, prefix: str, timeout: float, watch: Sequence["NodeProcess"] = ()) -> str:
+        """The first line starting with ``prefix``; a :class:`LaunchError` on timeout, or if this
+        process or one of ``watch`` (the processes it depends on) exits first."""
         deadline = time.monotonic() + timeout
         while True:
             left = deadline - time.monotonic()
@@ -131,8 +139,10 @@ class NodeProcess:
             try:
                 line = self.lines.get(timeout=min(left, 0.2))
             except queue.Empty:
-                if self.proc.poll() is not None:
-                    raise LaunchError(f"{self.name} exited with {self.proc.returncode} before '{prefix}'") from None
+                for p in (self, *watch):
+                    if p.proc.poll() is not None:
+                        raise LaunchError(f"{p.name} exited with {p.proc.returncode} before "
+                                          f"{self.name}'s '{prefix}'") from None
                 continue
             if line.startswith(prefix):
                 return line
@@ -179,7 +189,8 @@ def launch(
 ) -> dict:
     """Run one scenario as four processes; return the plant's and recorder's final counters.
 
-    ``on_started(procs)`` (tests) is called once the plant is running. ``realtime_priority``
+    ``on_started(procs)`` (tests) is called once the plant process is started (its run begins
+    when the controller and reference are ready). ``realtime_priority``
     (0 = off): ``SCHED_FIFO`` base priority, see the module docstring. The result holds each
     node's CPU seconds (``cpu_s``) and those since its first sample (``cpu_run_s``: the run
     without start-up).
@@ -193,9 +204,10 @@ def launch(
         p0 = int(realtime_priority)
         prio = {"reference": {"realtime_priority": p0}, "plant": {"realtime_priority": p0 + 1},
                 "controller": {"realtime_priority": p0 + 2}}
-    from spline_plant.scenario import load_scenario, scenario_path
+    from .scenario import load_scenario, scenario_path
 
     scn = load_scenario(scenario)
+    scn.plant_description  # noqa: B018  (builds the plant: a bad plant section fails here, naming the field)
     path = str(scenario_path(scenario).resolve())
     if bag is None:
         bag = Path("bags") / f"{scn.name}_{mode}_{time.strftime('%Y%m%d_%H%M%S')}"
@@ -226,18 +238,25 @@ def launch(
 
     signal.signal(signal.SIGINT, on_sigint)
     try:
-        rec = start("recorder", {"bag": str(bag)})
+        # the recorder subscribes to /plant/state once it has matched the writers of every other
+        # stream of the run (its own view): the plant's run starts only then (the recorder is one
+        # of the subscribers it waits for)
+        rec = start("recorder", {"bag": str(bag), "wait_for_publishers": ["/controller/command", "/reference",
+                                                                          "/clock"]})
         rec.wait_line("READY", startup_timeout)
-        ref = start("reference", {"ready_subscribers": 1})
-        ctl = start("controller", {"ready_command_subscribers": 1, "ready_reference_publishers": 1})
-        ref.wait_line("READY", startup_timeout)
-        ctl.wait_line("READY", startup_timeout)
         plant = start("plant", {"wait_for_subscribers": 3, "wait_for_command_publishers": 1,
                                 "wait_for_nodes": ["recorder", "controller", "reference"],
                                 "startup_timeout": startup_timeout})
-        print(f"RUNNING {scn.name} mode={mode} bag={bag}", file=sys.stderr, flush=True)
         if on_started is not None:
-            on_started(procs)
+            on_started(procs)  # the list grows: the controller and reference are appended next
+        # each subscribes to /plant/state last, once its own links are matched (the recorder and the
+        # controller read /reference; the recorder and the plant read /controller/command)
+        ref = start("reference", {"ready_subscribers": 2, "description_timeout": startup_timeout})
+        ctl = start("controller", {"ready_command_subscribers": 2, "ready_reference_publishers": 1,
+                                   "description_timeout": startup_timeout})
+        ref.wait_line("READY", startup_timeout, watch=[plant])
+        ctl.wait_line("READY", startup_timeout, watch=[plant])
+        print(f"RUNNING {scn.name} mode={mode} bag={bag}", file=sys.stderr, flush=True)
         while plant.proc.poll() is None and not interrupted:
             try:
                 plant.proc.wait(0.1)
@@ -245,7 +264,8 @@ def launch(
                 pass
     finally:
         signal.signal(signal.SIGINT, old)
-        for p in reversed(procs):  # plant, controller, reference, then the recorder last
+        rank = {"plant": 0, "controller": 1, "reference": 2, "recorder": 3}
+        for p in sorted(procs, key=lambda q: rank.get(q.name, 0)):  # the recorder last
             p.stop()
     result = {
         "bag": str(bag), "mode": mode, "scenario": scn.name, "interrupted": interrupted,

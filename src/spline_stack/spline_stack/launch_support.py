@@ -11,13 +11,15 @@ import os
 import time
 from pathlib import Path
 
+from .errors import StackError
+
 __all__ = ["BAG_ROOT", "BagPathError", "default_bag_name", "resolve_bag_path"]
 
 #: Folder of generated bag names (relative to the launch's working directory).
 BAG_ROOT = Path("bags")
 
 
-class BagPathError(ValueError):
+class BagPathError(StackError, ValueError):
     """The requested bag folder cannot be recorded to (it exists, or is not a usable path)."""
 
 

@@ -22,7 +22,7 @@ __all__ = ["replay_bag", "replay_controller", "scenario_from_bag"]
 
 
 def scenario_from_bag(directory: str | Path):
-    from spline_plant.scenario import parse_scenario
+    from .scenario import parse_scenario
 
     meta = summary(Path(directory)).metadata or {}
     text = meta.get("scenario_yaml")
@@ -74,15 +74,14 @@ def replay_bag(directory: str | Path, *, rate: float = 1.0, topics: list[str] | 
 
 def replay_controller(directory: str | Path, scenario: str | None = None) -> dict[str, Any]:
     """Recompute every recorded command offline; returns the largest difference and counts."""
-    from spline_controller.builders import build_controller, build_reference
-    from spline_plant.nodes.common import layouts_for
-    from spline_plant.scenario import load_scenario
+    from spline_msgs_py.signals import layouts_for
+
+    from .scenario import load_scenario
 
     directory = Path(directory)
     scn = load_scenario(scenario) if scenario else scenario_from_bag(directory)
-    plant = scn.build_plant()
-    ctl = build_controller(scn, plant)
-    order = build_reference(scn).order
+    ctl = scn.build_controller()
+    plant, order = scn.plant_description, scn.reference.order
     lay = layouts_for(plant, order)
     ctl.reset()
     states: dict[float, np.ndarray] = {}

@@ -19,7 +19,7 @@ __all__ = ["REPORTS", "report"]
 
 
 def _aircraft(scn, res, plant, out: Path, title: str) -> dict[str, Any]:
-    from spline_controller.controllers.aircraft import aircraft_metrics, aircraft_plot_signals
+    from .aircraft_report import aircraft_metrics, aircraft_plot_signals
 
     m = aircraft_metrics(res, scn.settle_time)
     sig = aircraft_plot_signals(res, plant)
@@ -34,19 +34,17 @@ REPORTS: dict[str, Callable[..., dict[str, Any]]] = {
 
 def report(scn, res, plant, out: Path, title: str) -> dict[str, Any]:
     """Extra metrics (and figures written into ``out``) for the scenario's controller type."""
-    fn = REPORTS.get(str(scn.raw.get("controller", {}).get("type")))
+    fn = REPORTS.get(scn.controller.type if scn.controller else "")
     return fn(scn, res, plant, out, title) if fn else {}
 
 
 def needs_extras(scn) -> bool:
-    return str(scn.raw.get("controller", {}).get("type")) in REPORTS
+    return scn.controller is not None and scn.controller.type in REPORTS
 
 
 def replay_extras(scn, plant, t: np.ndarray, x: np.ndarray, r: np.ndarray) -> dict[str, np.ndarray]:
     """The controller's ``log()`` at every sample, recomputed offline from recorded ``x``, ``r``."""
-    from spline_controller.builders import build_controller
-
-    ctl = build_controller(scn, plant)
+    ctl = scn.build_controller()
     ctl.reset()
     rows = []
     for k in range(len(t)):

@@ -10,13 +10,14 @@ from typing import Any
 import numpy as np
 
 from spline_controller.bspline import UniformBSplineBasis, fit_interpolate, fit_lstsq
-from spline_plant.engine import SimResult, simulate
+from spline_controller.builders import build_basis
+from spline_msgs_py.scenario import ScenarioError, check_keys, number, section
 
 from . import plots
+from .closed_loop import SimResult, simulate
 from .metrics import tracking_metrics
 from .reports import report
-from spline_controller.builders import build_basis, build_controller, build_reference
-from spline_plant.scenario import Scenario, ScenarioError, check_keys, number, section
+from .scenario import Scenario
 
 __all__ = ["run_scenario", "write_outputs", "run_fit", "ProgressBar"]
 
@@ -46,8 +47,8 @@ class ProgressBar:
 def run_scenario(scn: Scenario, *, progress: bool = False, integrator: str = "rk4") -> SimResult:
     """Simulate a closed-loop scenario in one process."""
     plant = scn.build_plant()
-    reference = build_reference(scn)
-    controller = build_controller(scn, plant)
+    reference = scn.build_reference()
+    controller = scn.build_controller()
     if reference.n_outputs != plant.n_outputs:
         raise ScenarioError("reference.outputs", f"has {reference.n_outputs} outputs, the plant {plant.n_outputs}")
     bar = ProgressBar(scn.name, enabled=progress)
@@ -88,7 +89,9 @@ def write_outputs(scn: Scenario, res: SimResult, out: Path) -> dict[str, Any]:
 
 def run_fit(scn: Scenario, out: Path) -> dict[str, Any]:
     """The offline fit of Fig 2.2: interpolation (2.6) and least squares."""
-    spec = section(scn.raw, "fit", "")
+    spec = scn.doc.section("fit")
+    if not spec:
+        raise ScenarioError("fit", "missing")
     check_keys(spec, {"function", "basis", "samples"}, "fit")
     fn = section(spec, "function", "fit")
     check_keys(fn, {"type", "amplitude", "frequency"}, "fit.function")

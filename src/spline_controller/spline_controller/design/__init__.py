@@ -1,22 +1,7 @@
 """Offline control design: LQR gains, reference models, Lyapunov matrices."""
 from __future__ import annotations
 
-from .lqr import (
-    LQRDesign,
-    are_residual,
-    design_lqr,
-    lqr_gain,
-    lqr_report,
-    lyapunov_633,
-    lyapunov_lyap_convention,
-)
+from . import lqr
+from .lqr import *  # noqa: F403  (the public names of lqr, listed once in lqr.__all__)
 
-__all__ = [
-    "LQRDesign",
-    "are_residual",
-    "design_lqr",
-    "lqr_gain",
-    "lqr_report",
-    "lyapunov_633",
-    "lyapunov_lyap_convention",
-]
+__all__ = list(lqr.__all__)

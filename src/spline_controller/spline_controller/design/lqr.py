@@ -196,15 +196,6 @@ def design_lqr(
     )
 
 
-def _model_matrices(model: str) -> tuple[FloatArray, FloatArray]:
-    if model == "aircraft_linear":
-        # Lazy import: spline_controller does not otherwise depend on spline_plant.
-        from spline_plant.models.aircraft import AIRCRAFT_A, AIRCRAFT_B  # noqa: PLC0415
-
-        return np.array(AIRCRAFT_A), np.array(AIRCRAFT_B)
-    raise ValueError(f"model: no LQR design for {model!r}; known: ['aircraft_linear']")
-
-
 def _matched_pole_distance(a: NDArray[np.complex128], b: NDArray[np.complex128]) -> float:
     """Max distance between two pole sets after optimal one-to-one matching."""
     from scipy.optimize import linear_sum_assignment  # noqa: PLC0415
@@ -214,8 +205,9 @@ def _matched_pole_distance(a: NDArray[np.complex128], b: NDArray[np.complex128])
     return float(C[r, c].max())
 
 
-def lqr_report(model: str = "aircraft_linear") -> dict[str, Any]:
-    """JSON-serialisable summary of the Sec 6.3.2 design for ``model``.
+def lqr_report(A: ArrayLike, B: ArrayLike, model: str = "aircraft_linear") -> dict[str, Any]:
+    """JSON-serialisable summary of the Sec 6.3.2 design for the model ``xdot = A x + B u``
+    (called ``model`` in the report).
 
     Returns
     -------
@@ -227,8 +219,8 @@ def lqr_report(model: str = "aircraft_linear") -> dict[str, Any]:
         ``K``, ``A_m``, poles and ``P`` (the printed ``P`` is compared with both solutions, and
         its own residual in each equation is given).
     """
-    A, B = _model_matrices(model)
-    d = design_lqr(A, B)
+    d = design_lqr(np.asarray(A, dtype=float), np.asarray(B, dtype=float))
+    A = d.A
     seed = SEED_PRINTED_AIRCRAFT
     Pp = np.array(seed["P"])
     I = np.eye(A.shape[0])

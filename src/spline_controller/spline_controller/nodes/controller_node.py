@@ -1,6 +1,8 @@
 """Spline adaptive controller node: ``ros2 run spline_controller controller_node``.
 
-Subscribes ``/plant/state`` and ``/reference``, computes the command for sample ``t_k`` once it
+Builds its controller from the plant's description (``/plant/description``: names, units and
+the nominal model; it waits for it at start-up). Subscribes ``/plant/state`` and ``/reference``,
+computes the command for sample ``t_k`` once it
 holds both ``x_k`` and ``r(t_k)`` (:class:`spline_controller.sync.SampleSync`), and publishes it on
 ``/controller/command`` tagged with the same ``t_k``. Malformed, wrong-length or non-finite
 messages are rejected, counted and logged (throttled); the loop goes on.
@@ -17,34 +19,36 @@ value applies; ``gain_changes`` counts the accepted changes). Everything else (s
 """
 from __future__ import annotations
 
-import json
 import sys
 import time
 
 import numpy as np
 
 from spline_msgs_py import runtime, topics
-from spline_plant.nodes.common import (
-    DiagnosticsPublisher, ReadyReporter, Rejections, declare_run_parameters, encode_cdr, layouts_for, reader_qos,
-    writer_qos,
+from spline_msgs_py.node import (
+    DiagnosticsPublisher, ReadyReporter, Rejections, ReportingNode, encode_cdr, layouts_for, reader_qos,
+    wait_for_description, writer_qos,
 )
 
-from ..builders import build_controller, build_reference
+from ..builders import build_controller
+from ..config import BuildContext, ControllerConfig, ReferenceConfig
 from ..sync import SampleSync
 
 #: Prefix of the live-gain parameters (``gain.<tunable name>``).
 GAIN_PREFIX = "gain."
 
 
-class ControllerNode(runtime.Node):
+class ControllerNode(ReportingNode, runtime.Node):
+    done_key = "controller_done"
+
     def __init__(self) -> None:
         super().__init__("controller")
-        self.cfg = declare_run_parameters(self)
         scn = self.cfg.scenario
-        plant = scn.build_plant()  # names, units and the model used for offline fits
-        self.dt = scn.dt
-        self.controller = build_controller(scn, plant)
-        order = build_reference(scn).order
+        order = ReferenceConfig.parse(scn.section("reference")).order
+        plant = wait_for_description(self)  # names, units and nominal model of the plant
+        self.dt = scn.timing.dt
+        self.controller = build_controller(ControllerConfig.parse(scn.section("controller")), plant,
+                                           BuildContext(order))
         self.layouts = layouts_for(plant, order)
         self.n_out, self.order = plant.n_outputs, order
         self.n_x = plant.n_states
@@ -59,26 +63,31 @@ class ControllerNode(runtime.Node):
                                              writer_qos(topics.CONTROLLER_COMMAND))
         self.diag = DiagnosticsPublisher(self, scn.name)
         # raw: CDR bytes straight into convert.decode (no IDL deserialization on the hot path)
-        self.create_subscription(topics.PLANT_STATE.msg_type, topics.PLANT_STATE.name, self.on_state,
-                                 reader_qos(topics.PLANT_STATE, self.cfg.mode), raw=True)
         self.ref_sub = self.create_subscription(topics.REFERENCE.msg_type, topics.REFERENCE.name, self.on_reference,
                                                 reader_qos(topics.REFERENCE, self.cfg.mode), raw=True)
         self.create_timer(1.0, self.publish_diagnostics)
         need_cmd = int(self.declare_parameter("ready_command_subscribers", 0,
-                                              "report READY once /controller/command has this many subscribers",
-                                              read_only=True).value)
+                                              "subscribe to /plant/state and report READY once /controller/command "
+                                              "has this many subscribers", read_only=True).value)
         need_ref = int(self.declare_parameter("ready_reference_publishers", 0,
                                               "... and /reference this many publishers", read_only=True).value)
         self.ready = ReadyReporter(self, lambda: self.cmd_pub.get_subscription_count() >= need_cmd
-                                   and self.ref_sub.get_publisher_count() >= need_ref)
+                                   and self.ref_sub.get_publisher_count() >= need_ref, self._subscribe_state)
         self._last_t = None
         self._last_u = None
         self._cpu0: float | None = None  # CPU time at the first state (run CPU without start-up)
+        self.publish_diagnostics()  # at once: a recording starts with the gains in effect before any change
+
+    def _subscribe_state(self) -> None:
+        """The last endpoint: a plant that waits for this node among its subscribers starts only
+        once the command and reference links are matched."""
+        self.create_subscription(topics.PLANT_STATE.msg_type, topics.PLANT_STATE.name, self.on_state,
+                                 reader_qos(topics.PLANT_STATE, self.cfg.mode), raw=True)
 
     def _warm_up(self, plant) -> None:
         """One throw-away update (compiles kernels, fills caches), then reset."""
         r = np.zeros((self.n_out, self.order + 1))
-        self.controller.update(0.0, self.dt, np.asarray(plant.default_x0(), float), r)
+        self.controller.update(0.0, self.dt, np.asarray(plant.x0, float), r)
         self.controller.reset()
 
     # -- live gains ----------------------------------------------------------------------------
@@ -157,18 +166,8 @@ class ControllerNode(runtime.Node):
         c.update({f"{GAIN_PREFIX}{k}": v for k, v in self.controller.tunables().items()})
         return c
 
-    def publish_diagnostics(self) -> None:
-        self.diag.publish(self.published * self.dt, self.counters())
-
-    def destroy_node(self) -> None:
-        try:
-            if not hasattr(self, "diag"):  # start-up failed half-way: nothing to report
-                return
-            self.diag.publish_final(self.published * self.dt, self.counters())
-            cpu = time.process_time()
-            print(json.dumps({"controller_done": {"cpu_s": cpu, "cpu_s_run": cpu - (self._cpu0 or 0.0)}}), flush=True)
-        finally:
-            super().destroy_node()
+    def sample_time(self) -> float:
+        return self.published * self.dt
 
 
 def main(args: list[str] | None = None) -> int:

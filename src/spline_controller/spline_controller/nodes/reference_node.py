@@ -1,33 +1,35 @@
 """Reference generator node: ``ros2 run spline_controller reference_node``.
 
-Publishes ``/reference`` (y_d and the derivatives the controller needs) on the plant's sample
+Waits for the plant's description (``/plant/description``: the names and units of its outputs),
+then publishes ``/reference`` (y_d and the derivatives the controller needs) on the plant's sample
 clock: on each ``/plant/state`` at ``t_k`` it publishes ``r(t_{k+1})`` one sample ahead (and
 ``r(t_k)`` if that one was never sent, e.g. at the start), so the reference is normally waiting
 when the next state reaches the controller. Times are exact sample times ``k dt``.
 """
 from __future__ import annotations
 
-import json
 import sys
 import time
 
 from spline_msgs_py import runtime, topics
-from spline_plant.nodes.common import (
-    DiagnosticsPublisher, ReadyReporter, Rejections, declare_run_parameters, encode_cdr, layouts_for, reader_qos,
-    writer_qos,
+from spline_msgs_py.node import (
+    DiagnosticsPublisher, ReadyReporter, Rejections, ReportingNode, encode_cdr, layouts_for, reader_qos,
+    wait_for_description, writer_qos,
 )
 
 from ..builders import build_reference
+from ..config import ReferenceConfig
 
 
-class ReferenceNode(runtime.Node):
+class ReferenceNode(ReportingNode, runtime.Node):
+    done_key = "reference_done"
+
     def __init__(self) -> None:
         super().__init__("reference")
-        self.cfg = declare_run_parameters(self)
         scn = self.cfg.scenario
-        self.dt = scn.dt
-        self.reference = build_reference(scn)
-        self.layouts = layouts_for(scn.build_plant(), self.reference.order)
+        self.dt = scn.timing.dt
+        self.reference = build_reference(ReferenceConfig.parse(scn.section("reference")))
+        self.layouts = layouts_for(wait_for_description(self), self.reference.order)
         self.rejects = Rejections(self)
         lookahead = int(self.declare_parameter(
             "lookahead", 0, "samples of the reference sent ahead of the state: 1..63, 0 = auto (1 in lockstep, "
@@ -39,13 +41,17 @@ class ReferenceNode(runtime.Node):
         self.published = 0
         self.pub = self.create_publisher(topics.REFERENCE.msg_type, topics.REFERENCE.name, writer_qos(topics.REFERENCE))
         self.diag = DiagnosticsPublisher(self, scn.name)
-        self.create_subscription(topics.PLANT_STATE.msg_type, topics.PLANT_STATE.name, self.on_state,
-                                 reader_qos(topics.PLANT_STATE, self.cfg.mode), raw=True)  # CDR bytes into convert.decode
         self._cpu0: float | None = None  # CPU time at the first state (run CPU without start-up)
         self.create_timer(1.0, self.publish_diagnostics)
-        need = int(self.declare_parameter("ready_subscribers", 0,
-                                          "report READY once /reference has this many subscribers").value)
-        self.ready = ReadyReporter(self, lambda: self.pub.get_subscription_count() >= need)
+        need = int(self.declare_parameter("ready_subscribers", 0, "subscribe to /plant/state and report READY once "
+                                          "/reference has this many subscribers").value)
+        self.ready = ReadyReporter(self, lambda: self.pub.get_subscription_count() >= need, self._subscribe_state)
+
+    def _subscribe_state(self) -> None:
+        """The last endpoint: a plant that waits for this node among its subscribers starts only
+        once the reference's readers are matched."""
+        self.create_subscription(topics.PLANT_STATE.msg_type, topics.PLANT_STATE.name, self.on_state,
+                                 reader_qos(topics.PLANT_STATE, self.cfg.mode), raw=True)  # CDR bytes into convert.decode
 
     def send(self, k: int) -> None:
         t = k * self.dt
@@ -68,18 +74,8 @@ class ReferenceNode(runtime.Node):
         c.update(self.rejects.counts)
         return c
 
-    def publish_diagnostics(self) -> None:
-        self.diag.publish(max(self.last_k, 0) * self.dt, self.counters())
-
-    def destroy_node(self) -> None:
-        try:
-            if not hasattr(self, "diag"):  # start-up failed half-way: nothing to report
-                return
-            self.diag.publish_final(max(self.last_k, 0) * self.dt, self.counters())
-            cpu = time.process_time()
-            print(json.dumps({"reference_done": {"cpu_s": cpu, "cpu_s_run": cpu - (self._cpu0 or 0.0)}}), flush=True)
-        finally:
-            super().destroy_node()
+    def sample_time(self) -> float:
+        return max(self.last_k, 0) * self.dt
 
 
 def main(args: list[str] | None = None) -> int:

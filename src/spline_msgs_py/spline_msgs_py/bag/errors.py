@@ -1,6 +1,9 @@
-"""Exceptions of the bag tools: one root, :class:`BagError`, with specific subclasses."""
+"""Exceptions of the bag tools: one root, :class:`BagError` (below
+:class:`spline_msgs_py.errors.SplineMsgsError`), with specific subclasses."""
 
 from __future__ import annotations
+
+from spline_msgs_py.errors import SplineMsgsError
 
 __all__ = [
     "BagError",
@@ -11,7 +14,7 @@ __all__ = [
 ]
 
 
-class BagError(Exception):
+class BagError(SplineMsgsError):
     """Root of every error raised by :mod:`spline_msgs_py.bag`."""
 
 

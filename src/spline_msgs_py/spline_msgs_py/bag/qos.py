@@ -3,54 +3,32 @@
 rosbag2 up to metadata version 8 (Humble writes 5, Iron 8) stores the profiles as a YAML
 *string* with integer enum values; version 9 (Jazzy) stores a YAML *list* with lower-case
 enum names. Both forms, and the MCAP channel metadata key ``offered_qos_profiles`` (always a
-string), are produced and parsed here.
+string), are produced and parsed here.  The profiles are :class:`spline_msgs_py.qos.QosProfile`
+(re-exported here).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import fields
 from typing import Any
 
 import yaml
 
-__all__ = ["DEFAULT_QOS", "QosProfile", "dump_qos", "dump_qos_string", "parse_qos"]
+from ..qos import DURATIONS, POLICIES, QosProfile
 
-# rmw enum values (rmw/types.h); rosbags.interfaces uses the same numbers.
-_HISTORY = {"system_default": 0, "keep_last": 1, "keep_all": 2, "unknown": 3}
-_RELIABILITY = {
-    "system_default": 0,
-    "reliable": 1,
-    "best_effort": 2,
-    "unknown": 3,
-    "best_available": 4,
-}
-_DURABILITY = {
-    "system_default": 0,
-    "transient_local": 1,
-    "volatile": 2,
-    "unknown": 3,
-    "best_available": 4,
-}
-_LIVELINESS = {
-    "system_default": 0,
-    "automatic": 1,
-    "manual_by_node": 2,
-    "manual_by_topic": 3,
-    "unknown": 4,
-    "best_available": 5,
-}
-_ENUMS = {
-    "history": _HISTORY,
-    "reliability": _RELIABILITY,
-    "durability": _DURABILITY,
-    "liveliness": _LIVELINESS,
-}
-_DURATIONS = ("deadline", "lifespan", "liveliness_lease_duration")
+__all__ = [
+    "DEFAULT_QOS", "QosProfile", "dump_qos", "dump_qos_string", "parse_qos", "profile_from_mapping",
+    "profile_to_mapping",
+]
+
+#: Keys of a rosbag2 profile mapping, in the order rosbag2 writes them.
+_KEYS = ("history", "depth", "reliability", "durability", "deadline", "lifespan", "liveliness",
+         "liveliness_lease_duration", "avoid_ros_namespace_conventions")
 
 
 def _enum_name(field: str, value: object) -> str:
-    table = _ENUMS[field]
+    table = POLICIES[field]
     if isinstance(value, bool):
         raise ValueError(f"qos {field}: {value!r} is not an enum name or number")
     if isinstance(value, int):
@@ -77,73 +55,39 @@ def _duration(field: str, value: object) -> tuple[int, int]:
     return (sec, nsec)
 
 
-@dataclass(frozen=True)
-class QosProfile:
-    """One offered QoS profile of a topic.
+def profile_from_mapping(data: Mapping[str, Any]) -> QosProfile:
+    """Build a profile from a rosbag2-style mapping (enum names or numbers); missing keys default."""
+    if not isinstance(data, Mapping):
+        raise ValueError(f"qos profile must be a mapping, got {type(data).__name__}")
+    unknown = set(data) - {f.name for f in fields(QosProfile)}
+    if unknown:
+        raise ValueError(f"qos profile: unknown keys {sorted(unknown)}")
+    kwargs: dict[str, Any] = {}
+    for key, value in data.items():
+        if key in POLICIES:
+            kwargs[key] = _enum_name(key, value)
+        elif key in DURATIONS:
+            kwargs[key] = _duration(key, value)
+        elif key == "avoid_ros_namespace_conventions":
+            kwargs[key] = bool(value)
+        else:  # depth
+            kwargs[key] = value
+    return QosProfile(**kwargs)
 
-    Enum fields hold rmw's lower-case names (``"keep_last"``, ``"reliable"``, ...);
-    durations are ``(sec, nsec)``, where ``(0, 0)`` means the rmw default (unset).
-    """
 
-    history: str = "keep_last"
-    depth: int = 10
-    reliability: str = "reliable"
-    durability: str = "volatile"
-    deadline: tuple[int, int] = (0, 0)
-    lifespan: tuple[int, int] = (0, 0)
-    liveliness: str = "system_default"
-    liveliness_lease_duration: tuple[int, int] = (0, 0)
-    avoid_ros_namespace_conventions: bool = False
-
-    def __post_init__(self) -> None:
-        for field in _ENUMS:
-            if getattr(self, field) not in _ENUMS[field]:
-                raise ValueError(f"qos {field}: {getattr(self, field)!r} is not a known name")
-        if not isinstance(self.depth, int) or isinstance(self.depth, bool) or self.depth < 0:
-            raise ValueError(f"qos depth: must be a non-negative integer, got {self.depth!r}")
-
-    @classmethod
-    def from_mapping(cls, data: Mapping[str, Any]) -> QosProfile:
-        """Build from a rosbag2-style mapping (enum names or numbers); missing keys default."""
-        if not isinstance(data, Mapping):
-            raise ValueError(f"qos profile must be a mapping, got {type(data).__name__}")
-        unknown = set(data) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise ValueError(f"qos profile: unknown keys {sorted(unknown)}")
-        kwargs: dict[str, Any] = {}
-        for key, value in data.items():
-            if key in _ENUMS:
-                kwargs[key] = _enum_name(key, value)
-            elif key in _DURATIONS:
-                kwargs[key] = _duration(key, value)
-            elif key == "avoid_ros_namespace_conventions":
-                kwargs[key] = bool(value)
-            else:  # depth
-                kwargs[key] = value
-        return cls(**kwargs)
-
-    def to_mapping(self, version: int) -> dict[str, Any]:
-        """rosbag2 mapping: integer enums for ``version < 9``, names from version 9 on."""
-        as_name = version >= 9
-
-        def enum(field: str) -> int | str:
-            name = getattr(self, field)
-            return name if as_name else _ENUMS[field][name]
-
-        def dur(value: tuple[int, int]) -> dict[str, int]:
-            return {"sec": value[0], "nsec": value[1]}
-
-        return {
-            "history": enum("history"),
-            "depth": self.depth,
-            "reliability": enum("reliability"),
-            "durability": enum("durability"),
-            "deadline": dur(self.deadline),
-            "lifespan": dur(self.lifespan),
-            "liveliness": enum("liveliness"),
-            "liveliness_lease_duration": dur(self.liveliness_lease_duration),
-            "avoid_ros_namespace_conventions": self.avoid_ros_namespace_conventions,
-        }
+def profile_to_mapping(profile: QosProfile, version: int) -> dict[str, Any]:
+    """rosbag2 mapping of ``profile``: integer enums for ``version < 9``, names from version 9 on."""
+    as_name = version >= 9
+    out: dict[str, Any] = {}
+    for key in _KEYS:
+        value = getattr(profile, key)
+        if key in POLICIES:
+            out[key] = value if as_name else POLICIES[key][value]
+        elif key in DURATIONS:
+            out[key] = {"sec": value[0], "nsec": value[1]}
+        else:
+            out[key] = value
+    return out
 
 
 #: Profile used when :meth:`BagWriter.add_topic` gets no QoS: reliable, volatile, keep_last 10.
@@ -176,15 +120,15 @@ def parse_qos(qos: object) -> tuple[QosProfile, ...]:
         if qos is None:
             return ()
     if isinstance(qos, Mapping):
-        return (QosProfile.from_mapping(qos),)
+        return (profile_from_mapping(qos),)
     if isinstance(qos, Sequence) and not isinstance(qos, str):
-        return tuple(p if isinstance(p, QosProfile) else QosProfile.from_mapping(p) for p in qos)
+        return tuple(p if isinstance(p, QosProfile) else profile_from_mapping(p) for p in qos)
     raise ValueError(f"qos_yaml: cannot interpret {type(qos).__name__} as QoS profiles")
 
 
 def dump_qos(profiles: Sequence[QosProfile], version: int) -> str | list[dict[str, Any]]:
     """``offered_qos_profiles`` value of ``metadata.yaml`` for rosbag2 ``version``."""
-    items = [p.to_mapping(version) for p in profiles]
+    items = [profile_to_mapping(p, version) for p in profiles]
     if version >= 9:
         return items
     return _dump_yaml_list(items)
@@ -192,7 +136,7 @@ def dump_qos(profiles: Sequence[QosProfile], version: int) -> str | list[dict[st
 
 def dump_qos_string(profiles: Sequence[QosProfile], version: int) -> str:
     """``offered_qos_profiles`` value of the MCAP channel metadata (always a YAML string)."""
-    return _dump_yaml_list([p.to_mapping(version) for p in profiles])
+    return _dump_yaml_list([profile_to_mapping(p, version) for p in profiles])
 
 
 def _dump_yaml_list(items: list[dict[str, Any]]) -> str:

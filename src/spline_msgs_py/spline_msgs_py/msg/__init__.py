@@ -109,22 +109,24 @@ def type_by_name(type_name: str) -> type:
     KeyError
         If the type is not one of :data:`TYPE_NAMES`.
     """
-    full = normalize_type_name(type_name)
-    try:
-        return _BY_NAME[full]
-    except KeyError:
-        raise KeyError(f"type_name {type_name!r} is not one of spline_msgs_py.msg.TYPE_NAMES") from None
+    return _lookup(_BY_NAME, type_name, "is not one of spline_msgs_py.msg.TYPE_NAMES")
 
 
 def idl_type(type_name: str) -> type:
     """The Cyclone IDL class for ``type_name`` (imports cyclonedds), whatever the backend."""
     from .idl import IDL_TYPES
 
+    return _lookup(IDL_TYPES, type_name, "has no IDL struct in spline_msgs_py.msg.idl")
+
+
+def _lookup(classes: dict[str, type], type_name: str, missing: str) -> type:
+    """The class of ``classes`` for the normalised ``type_name``, else a KeyError whose text
+    ends in ``missing``."""
     full = normalize_type_name(type_name)
     try:
-        return IDL_TYPES[full]
+        return classes[full]
     except KeyError:
-        raise KeyError(f"type_name {type_name!r} has no IDL struct in spline_msgs_py.msg.idl") from None
+        raise KeyError(f"type_name {type_name!r} {missing}") from None
 
 
 def serialize(msg: Any) -> bytes:

@@ -41,9 +41,9 @@ import os
 import sys
 from typing import Any, Callable, Sequence
 
-from spline_msgs_py.convert import SplineMsgsError
+from spline_msgs_py.errors import SplineMsgsError
 from spline_msgs_py.msg._backend import selected_backend
-from spline_msgs_py.topics import QosProfile
+from spline_msgs_py.qos import QosProfile
 
 from .arguments import parse_ros_args, remove_ros_args
 from .errors import (
@@ -72,7 +72,8 @@ else:
         get_default_context().request_shutdown()
 
 __all__ = [
-    "BACKEND", "init", "ok", "shutdown", "try_shutdown", "request_shutdown", "flush", "spin", "spin_once", "spin_until", "run", "Node",
+    "BACKEND", "init", "ok", "shutdown", "try_shutdown", "request_shutdown", "flush", "spin", "spin_once", "spin_until",
+    "spin_during_startup", "run", "Node",
     "SingleThreadedExecutor", "get_global_executor", "Parameter", "ParameterType", "SetParametersResult",
     "QosProfile", "remove_ros_args", "parse_ros_args",
     "SplineRuntimeError", "NotInitialized", "ArgumentError", "TopicMismatch", "ParameterError",
@@ -133,6 +134,19 @@ def run(node_factory: Callable[[], Any], args: Sequence[str] | None = None) -> i
             pass
         finally:
             shutdown()
+
+
+def spin_during_startup(node: Any, predicate: Callable[[], bool], timeout_sec: float | None = None) -> bool:
+    """:func:`spin_until` from inside a node's constructor (waiting for data the node needs to build
+    itself). The check of ``-p`` overrides against declared parameters, which the first spin
+    normally does, is left to :func:`run`, after the constructor has declared everything."""
+    attr = "_spline_overrides_checked" if BACKEND == "rclpy" else "_rt_overrides_checked"
+    before = getattr(node, attr)
+    setattr(node, attr, True)
+    try:
+        return spin_until(node, predicate, timeout_sec)
+    finally:
+        setattr(node, attr, before)
 
 
 def flush(publisher: Any, timeout_sec: float = 1.0) -> bool:

@@ -4,7 +4,7 @@ The default backend wherever ``rclpy`` is importable (``SPLINE_STACK_BACKEND=cyc
 the adapter instead). Additions over rclpy, so node code is identical on both backends:
 
 * ``Node(name, namespace)`` accepts the namespace positionally;
-* ``create_publisher``/``create_subscription`` take a :class:`~spline_msgs_py.topics.QosProfile`
+* ``create_publisher``/``create_subscription`` take a :class:`~spline_msgs_py.qos.QosProfile`
   (or None = the TopicSpec's / ROS default) and enforce the TopicSpec table;
 * ``declare_parameter(name, value, description, read_only)`` builds the descriptor, accepts an
   integer override for a float parameter, and raises the runtime's ``ParameterError`` subclasses;
@@ -48,7 +48,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from spline_msgs_py import msg as _msg
-from spline_msgs_py.topics import DEFAULT, TOPICS, QosProfile
+from spline_msgs_py.qos import QosProfile
+from spline_msgs_py.topics import DEFAULT, TOPICS
 
 from .dds_config import ensure_ros_discovery_range
 from .errors import ParameterRejected, ParameterTypeError, TopicMismatch, UnknownParameter
@@ -87,7 +88,14 @@ def executor_kind() -> str:
 
 
 def rclpy_qos(profile: QosProfile) -> QoSProfile:
-    """rclpy QoSProfile for a backend-neutral :class:`QosProfile`."""
+    """rclpy QoSProfile for a backend-neutral :class:`QosProfile`.
+
+    Raises
+    ------
+    ValueError
+        If ``profile`` is not a concrete endpoint profile (:meth:`QosProfile.check_endpoint`).
+    """
+    profile.check_endpoint()
     return QoSProfile(
         reliability=(ReliabilityPolicy.RELIABLE if profile.reliability == "reliable"
                      else ReliabilityPolicy.BEST_EFFORT),

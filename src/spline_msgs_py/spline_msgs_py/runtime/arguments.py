@@ -69,7 +69,7 @@ from typing import Any, Iterable, Sequence
 
 import yaml
 
-from .errors import ArgumentError, ParamsFileError
+from .errors import ArgumentError, ParamsFileError, SplineRuntimeError
 from .parameters import ParameterType, infer_type
 
 __all__ = [
@@ -308,7 +308,7 @@ def _add_scalar(variant: _Variant, event: yaml.ScalarEvent, is_seq: bool, seq: _
         raise _ParseError(f"{where}continues a list it did not start (line {line})")
 
 
-class _ParseError(Exception):
+class _ParseError(SplineRuntimeError):
     """Internal: a rule or file is malformed (wrapped in ArgumentError / ParamsFileError)."""
 
 

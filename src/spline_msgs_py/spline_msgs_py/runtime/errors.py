@@ -1,8 +1,8 @@
-"""Exceptions of the runtime (all below :class:`spline_msgs_py.convert.SplineMsgsError`)."""
+"""Exceptions of the runtime (all below :class:`spline_msgs_py.errors.SplineMsgsError`)."""
 
 from __future__ import annotations
 
-from spline_msgs_py.convert import SplineMsgsError
+from spline_msgs_py.errors import SplineMsgsError
 
 __all__ = [
     "SplineRuntimeError", "NotInitialized", "ArgumentError", "TopicMismatch", "ParameterError",
@@ -38,18 +38,25 @@ class ParameterError(SplineRuntimeError):
         super().__init__(message)
 
 
-class ParameterNotDeclared(ParameterError):
+class _ParameterStateError(ParameterError):
+    """A call found the parameter ``name`` of node ``node`` in the wrong state, :attr:`state`."""
+
+    state = ""
+
+    def __init__(self, node: str, name: str) -> None:
+        super().__init__(name, f"parameter '{name}' of node '{node}' is {self.state}")
+
+
+class ParameterNotDeclared(_ParameterStateError):
     """get/set of a parameter that was never declared."""
 
-    def __init__(self, node: str, name: str) -> None:
-        super().__init__(name, f"parameter '{name}' of node '{node}' is not declared")
+    state = "not declared"
 
 
-class ParameterAlreadyDeclared(ParameterError):
+class ParameterAlreadyDeclared(_ParameterStateError):
     """declare_parameter twice with the same name."""
 
-    def __init__(self, node: str, name: str) -> None:
-        super().__init__(name, f"parameter '{name}' of node '{node}' is already declared")
+    state = "already declared"
 
 
 class ParameterTypeError(ParameterError):
@@ -63,11 +70,10 @@ class ParameterTypeError(ParameterError):
                                f"{type(value).__name__} {value!r} (from {source})")
 
 
-class ParameterReadOnly(ParameterError):
+class ParameterReadOnly(_ParameterStateError):
     """set_parameters on a read-only parameter."""
 
-    def __init__(self, node: str, name: str) -> None:
-        super().__init__(name, f"parameter '{name}' of node '{node}' is read-only")
+    state = "read-only"
 
 
 class ParameterRejected(ParameterError):

@@ -1,6 +1,12 @@
-"""Analysis tools for plants (pure numerics): zero dynamics, phase portraits, slosh reports."""
+"""Analysis tools for plants (pure numerics): Lie derivatives, relative degree, zero dynamics.
+
+:mod:`.zero_dynamics` is the generic tool for any control-affine plant; :mod:`.slosh_zero_dynamics`
+applies it to the fuel-slosh models and compares with the seed's printed results.
+"""
+from .slosh_zero_dynamics import siso_zero_dynamics_energy, zero_dynamics_report
 from .zero_dynamics import (
     LieCalculator,
+    OutputMap,
     ZeroDynamics,
     ZeroDynamicsError,
     ZeroDynamicsResult,
@@ -8,14 +14,13 @@ from .zero_dynamics import (
     decoupling_matrix,
     invariant_zeros,
     linearize,
-    plot_phase_portrait,
     relative_degree,
     resolve_outputs,
-    zero_dynamics_report,
 )
 
 __all__ = [
     "LieCalculator",
+    "OutputMap",
     "ZeroDynamics",
     "ZeroDynamicsError",
     "ZeroDynamicsResult",
@@ -23,8 +28,8 @@ __all__ = [
     "decoupling_matrix",
     "invariant_zeros",
     "linearize",
-    "plot_phase_portrait",
     "relative_degree",
     "resolve_outputs",
+    "siso_zero_dynamics_energy",
     "zero_dynamics_report",
 ]

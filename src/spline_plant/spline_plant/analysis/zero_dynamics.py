@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..engine import ControlAffinePlant
+from ..errors import PlantError
 
 FloatArray = NDArray[np.float64]
 
@@ -44,12 +45,10 @@ __all__ = [
     "ZeroDynamicsResult",
     "linearize",
     "invariant_zeros",
-    "zero_dynamics_report",
-    "plot_phase_portrait",
 ]
 
 
-class ZeroDynamicsError(ValueError):
+class ZeroDynamicsError(PlantError, ValueError):
     """The zero dynamics are not defined as asked (no relative degree, singular decoupling matrix...)."""
 
 
@@ -596,81 +595,3 @@ def invariant_zeros(A: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLike | Non
     w = scipy.linalg.eigvals(M, E)
     w = w[np.isfinite(w)]
     return w[np.abs(w) < 1e8 * max(1.0, np.abs(A).max())]
-
-
-# ----------------------------------------------------------------------------- slosh report (lazy)
-def zero_dynamics_report(model_name: str, point: ArrayLike | dict[str, float] | None = None,
-                         **kwargs: Any) -> dict[str, Any]:
-    """JSON-serialisable zero-dynamics report of a slosh model (see :mod:`.slosh_report`)."""
-    from .slosh_report import zero_dynamics_report as _impl  # noqa: PLC0415
-
-    return _impl(model_name, point, **kwargs)
-
-
-def plot_phase_portrait(
-    zd: ZeroDynamics,
-    path: str,
-    axes: tuple[str, str] | None = None,
-    spans: tuple[tuple[float, float], tuple[float, float]] | None = None,
-    *,
-    grid: int = 25,
-    orbits: Sequence[Sequence[float]] = (),
-    t_final: float = 10.0,
-    dt: float = 0.05,
-    title: str | None = None,
-) -> str:
-    """Draw a phase portrait of the zero dynamics into a PNG (matplotlib Agg canvas, no pyplot).
-
-    The plane spanned by ``axes`` (two ``eta`` names; default the last two) is sampled on a
-    ``grid x grid`` mesh with the other coordinates held at the point's values; the field is shown
-    as streamlines coloured by speed, plus RK4 orbits started at ``orbits`` (points in the plane).
-
-    Returns
-    -------
-    str
-        ``path``.
-    """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: PLC0415
-    from matplotlib.figure import Figure  # noqa: PLC0415
-
-    names = zd.eta_names
-    if len(names) < 2:
-        raise ValueError(f"axes: the zero dynamics have dimension {len(names)} < 2; nothing to draw")
-    ax_names = tuple(axes) if axes is not None else names[-2:]
-    ia, ib = (names.index(a) for a in ax_names)
-    eta0 = zd.eta_of(zd.x_ref)
-    if spans is None:
-        spans = tuple((eta0[i] - 1.0, eta0[i] + 1.0) for i in (ia, ib))  # type: ignore[assignment]
-    (a0, a1), (b0, b1) = spans  # type: ignore[misc]
-    A = np.linspace(a0, a1, grid)
-    B = np.linspace(b0, b1, grid)
-    U = np.empty((grid, grid))
-    V = np.empty((grid, grid))
-    for r, bv in enumerate(B):
-        for c, av in enumerate(A):
-            e = eta0.copy()
-            e[ia], e[ib] = av, bv
-            F = zd.vector_field(e)
-            U[r, c], V[r, c] = F[ia], F[ib]
-    fig = Figure(figsize=(6.4, 4.8), dpi=110)
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
-    speed = np.hypot(U, V)
-    ax.streamplot(A, B, U, V, color=speed, cmap="viridis", density=1.2, linewidth=0.8, arrowsize=0.9)
-    for start in orbits:
-        e = eta0.copy()
-        e[ia], e[ib] = start
-        _, traj = zd.simulate(e, t_final, dt)
-        ax.plot(traj[:, ia], traj[:, ib], "r-", lw=1.2)
-        ax.plot([start[0]], [start[1]], "ro", ms=3)
-    ax.plot([eta0[ia]], [eta0[ib]], "k+", ms=10, mew=2)
-    units = {n: u for n, u in zip(zd.plant.states.names, zd.plant.states.units)}
-    ax.set_xlabel(f"{ax_names[0]} [{units[ax_names[0]]}]")
-    ax.set_ylabel(f"{ax_names[1]} [{units[ax_names[1]]}]")
-    ax.set_xlim(a0, a1)
-    ax.set_ylim(b0, b1)
-    ax.set_title(title or f"zero dynamics, outputs {', '.join(zd.omap.names)}")
-    ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, format="png")
-    return path

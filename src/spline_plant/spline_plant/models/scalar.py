@@ -3,15 +3,18 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+
+from spline_msgs_py.validate import finite_fields
 
 from ..engine import ControlAffinePlant, Signals
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["ScalarAffineParams", "ScalarAffinePlant"]
+__all__ = ["ScalarAffineParams", "ScalarAffinePlant", "make_scalar_affine"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -27,10 +30,7 @@ class ScalarAffineParams:
     g1: float = 0.0
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ValueError(f"{f.name}: must be a finite number, got {v!r}")
+        finite_fields(self)
         if self.g0 <= abs(self.g1):
             raise ValueError(f"g0: must exceed |g1| so that g(x) > 0 (g0={self.g0}, g1={self.g1})")
 
@@ -85,3 +85,8 @@ class ScalarAffinePlant(ControlAffinePlant):
             k4 = fa * cos(fw * x4) + (g0 + g1 * sin(x4)) * us
             xs = xs + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         return np.array([xs])
+
+
+def make_scalar_affine(**params: Any) -> ScalarAffinePlant:
+    """Factory for the model registry: keyword parameters of :class:`ScalarAffineParams`."""
+    return ScalarAffinePlant(ScalarAffineParams(**params))

@@ -1,6 +1,7 @@
 """Plant simulator node: ``ros2 run spline_plant plant_node --ros-args -p scenario:=NAME``.
 
-Publishes ``/plant/state`` (x and y at t = k dt) and ``/clock``, applies the latest
+Publishes its description on ``/plant/description`` (latched, once), ``/plant/state`` (x and y
+at t = k dt) and ``/clock``, applies the latest
 ``/controller/command`` with zero-order hold (see :mod:`spline_plant.stepper` for the late-command
 and safe-command rules), publishes its counters on ``/diagnostics``, and exits when the run
 is over.
@@ -16,8 +17,14 @@ import numpy as np
 from spline_msgs_py import runtime, topics
 from spline_msgs_py.msg import Clock
 
-from ..stepper import LATE, SAFE, PlantStepper, StepperConfig
-from .common import DiagnosticsPublisher, Rejections, Throttle, reader_qos, clock_cdr, declare_run_parameters, encode_cdr, layouts_for, writer_qos
+from ..config import PlantConfig
+from ..description import describe
+from ..lockstep import GateAction, LatencyLog, LockstepRetry, RetryAction, StartGate
+from ..stepper import LATE, SAFE, PlantStepper, StepperConfig, safe_command_values
+from spline_msgs_py.node import (
+    DiagnosticsPublisher, Rejections, Throttle, clock_cdr, declare_run_parameters, encode_cdr, layouts_for,
+    publish_description, reader_qos, writer_qos,
+)
 
 
 class PlantNode(runtime.Node):
@@ -25,25 +32,29 @@ class PlantNode(runtime.Node):
         super().__init__("plant")
         self.cfg = declare_run_parameters(self)
         scn = self.cfg.scenario
-        self.wait_subs = int(self.declare_parameter(
+        wait_subs = int(self.declare_parameter(
             "wait_for_subscribers", 1, "start once /plant/state has this many subscribers", read_only=True).value)
-        self.wait_cmd_pubs = int(self.declare_parameter(
+        wait_cmd_pubs = int(self.declare_parameter(
             "wait_for_command_publishers", 0, "... and /controller/command this many publishers (so that the "
             "first commands are not sent before the controller's writer knows this reader)", read_only=True).value)
-        self.wait_nodes = tuple(str(n) for n in self.declare_parameter(
+        wait_nodes = tuple(str(n) for n in self.declare_parameter(
             "wait_for_nodes", [""], "... and these nodes (by name) among the subscribers of /plant/state, "
             "e.g. ['recorder']: another subscriber (a `ros2 topic echo`) must not start the run before the "
             "recorder listens; [''] = none", read_only=True).value if n)
-        self.startup_timeout = float(self.declare_parameter(
+        startup_timeout = float(self.declare_parameter(
             "startup_timeout", 30.0, "give up waiting for subscribers after this [s]", read_only=True).value)
-        safe = self.declare_parameter("safe_command", [0.0], "command applied after command_timeout "
-                                      "(one value per input, or [0.0] for all zeros)", read_only=True).value
-        plant = scn.build_plant()
-        safe = list(safe) if len(safe) == plant.n_inputs else [float(safe[0])] * plant.n_inputs
-        self.stepper = PlantStepper(plant, scn.x0(plant), StepperConfig(
-            scn.dt, scn.substeps, self.cfg.duration, self.cfg.command_timeout, tuple(safe)))
-        order = int(scn.raw.get("reference", {}).get("order", 2))
-        self.layouts = layouts_for(plant, order)
+        self.gate = StartGate(wait_subs, wait_cmd_pubs, wait_nodes, startup_timeout, time.monotonic())
+        safe = self.declare_parameter("safe_command", list(scn.realtime.safe_command or [0.0]),
+                                      "command applied after command_timeout "
+                                      "(one value per input, or a single value for all inputs; default "
+                                      "[0.0]: all zeros)", read_only=True).value
+        pcfg = PlantConfig.parse(scn.section("plant"))
+        plant = pcfg.build()
+        safe = safe_command_values(safe, plant.inputs.names)
+        self.stepper = PlantStepper(plant, pcfg.initial_state(plant), StepperConfig(
+            scn.timing.dt, scn.timing.substeps, self.cfg.duration, self.cfg.command_timeout, tuple(safe)))
+        self.layouts = layouts_for(plant)
+        self.description_pub = publish_description(self, describe(plant, pcfg.model))
         self.rejects = Rejections(self)
         self.state_pub = self.create_publisher(topics.PLANT_STATE.msg_type, topics.PLANT_STATE.name,
                                                writer_qos(topics.PLANT_STATE))
@@ -51,27 +62,20 @@ class PlantNode(runtime.Node):
         self.diag = DiagnosticsPublisher(self, scn.name)
         self.cmd_sub = self.create_subscription(topics.CONTROLLER_COMMAND.msg_type, topics.CONTROLLER_COMMAND.name,
                                                 self.on_command, reader_qos(topics.CONTROLLER_COMMAND, self.cfg.mode), raw=True)
-        self._dt_ns = int(round(scn.dt * 1e9))
+        self._dt_ns = int(round(scn.timing.dt * 1e9))
         self._cpu0 = 0.0
         self.published = 0
-        self.retransmits = 0
-        self.max_retries = int(self.declare_parameter(
+        max_retries = int(self.declare_parameter(
             "lockstep_retries", 5, "lockstep: resend x_k this many times (one per timeout) before "
             "applying the safe command", read_only=True).value)
-        self._retries = 0
         self.started = False
         period = 1.0 / self.cfg.rate_hz if self.cfg.mode == "realtime" else 0.05
         self.timer = self.create_timer(period, self.on_timer)
         self.create_timer(0.5, lambda: self.started and self.diag.publish(self.stepper.t, self.counters()))
-        self._wait_started = time.monotonic()
-        # state-to-command latency of every sample (late commands too): first send of x_k -> its command
-        self._sent_at = np.zeros(self.stepper.cfg.n_steps + 1)  # monotonic time [s] x_k was first sent
-        self._sent_k = -1
-        self._lat = np.empty(self.stepper.cfg.n_steps + 1)
-        self._lat_n = 0
-        self._lat_k = 0  # next sample whose latency is still to be measured
+        self.latency = LatencyLog(self.stepper.cfg.n_steps + 1)  # first send of x_k -> its command
         self._t_first = 0.0
-        self._last_progress = time.monotonic()
+        # lockstep: no command within max(command_timeout, 1 s) of wall time -> resend x_k, then the safe rule
+        self.retry = LockstepRetry(max(self.cfg.command_timeout, 1.0), max_retries, time.monotonic())
         self._reported = False
         self._late_log = Throttle(1.0)
 
@@ -80,10 +84,9 @@ class PlantNode(runtime.Node):
         # x_k first (the controller waits for it), then /clock = t_k; both as CDR bytes
         st = self.stepper
         data = encode_cdr(self.layouts.state, st.t, np.concatenate((st.x, st.output())))
-        self._last_progress = now = time.monotonic()
-        if st.k > self._sent_k:  # not a lockstep resend of x_k
-            self._sent_at[st.k] = now
-            self._sent_k = st.k
+        now = time.monotonic()
+        self.retry.sent(now)
+        self.latency.record_sent(st.k, now)  # the first send of x_k only; a resend keeps its time
         self.state_pub.publish(data)
         self.clock_pub.publish(clock_cdr(st.k * self._dt_ns))
         self.published += 1
@@ -91,7 +94,7 @@ class PlantNode(runtime.Node):
     def counters(self) -> dict[str, float]:
         c = dict(self.stepper.counters)
         c["states_published"] = self.published
-        c["state_retransmits"] = self.retransmits
+        c["state_retransmits"] = self.retry.retransmits
         c["timer_missed"] = getattr(self.timer, "missed", 0)
         c["rejected_total"] = self.rejects.total
         c["safe_command_active"] = int(self.stepper.last_status == SAFE)
@@ -105,10 +108,7 @@ class PlantNode(runtime.Node):
             return
         self._reported = True
         report = self.counters()
-        lat = self._lat[: self._lat_n] * 1e3
-        if lat.size:
-            report.update(latency_ms_p50=float(np.percentile(lat, 50)), latency_ms_p99=float(np.percentile(lat, 99)),
-                          latency_ms_max=float(lat.max()))
+        report.update(self.latency.summary())
         wall = time.monotonic() - self._t_first
         report.update(wall_s=wall, steps_per_s=self.stepper.counters["steps"] / wall if wall > 0 else 0.0,
                       cpu_s=time.process_time(), cpu_s_run=time.process_time() - self._cpu0)
@@ -127,14 +127,14 @@ class PlantNode(runtime.Node):
     def try_start(self) -> bool:
         if self.started:
             return True
-        if (self.state_pub.get_subscription_count() < self.wait_subs
-                or self.cmd_sub.get_publisher_count() < self.wait_cmd_pubs or not self._named_subscribers_present()):
-            if time.monotonic() - self._wait_started > self.startup_timeout:
-                self.get_logger().error(
-                    f"after {self.startup_timeout} s: {self.state_pub.get_subscription_count()} of {self.wait_subs} "
-                    f"subscribers on {topics.PLANT_STATE.name}, {self.cmd_sub.get_publisher_count()} of "
-                    f"{self.wait_cmd_pubs} publishers on {topics.CONTROLLER_COMMAND.name}")
-                self.finish()
+        seen = (self.state_pub.get_subscription_count(), self.cmd_sub.get_publisher_count(),
+                {i.node_name for i in self.get_subscriptions_info_by_topic(topics.PLANT_STATE.name)}
+                if self.gate.nodes else frozenset())
+        action = self.gate.poll(*seen, time.monotonic())
+        if action is GateAction.GIVE_UP:
+            self.get_logger().error(self.gate.shortfall(*seen))
+            self.finish()
+        if action is not GateAction.START:
             return False
         self.started = True
         self._t_first = time.monotonic()
@@ -142,14 +142,8 @@ class PlantNode(runtime.Node):
         self.publish_sample()  # x_0 at t_0
         return True
 
-    def _named_subscribers_present(self) -> bool:
-        if not self.wait_nodes:
-            return True
-        names = {i.node_name for i in self.get_subscriptions_info_by_topic(topics.PLANT_STATE.name)}
-        return all(n in names for n in self.wait_nodes)
-
     def step_and_publish(self) -> None:
-        self._retries = 0
+        self.retry.advanced()
         previous = self.stepper.last_status
         status = self.stepper.advance()
         if (status == SAFE) != (previous == SAFE):  # entering or leaving the safe command: tell now
@@ -171,11 +165,7 @@ class PlantNode(runtime.Node):
         if got is None:
             return
         t, u = got
-        k = int(round(t / self.stepper.cfg.dt))
-        if self._lat_k <= k <= self._sent_k:  # first command for a sent x_k, on time or late
-            self._lat[self._lat_n] = time.monotonic() - self._sent_at[k]
-            self._lat_n += 1
-            self._lat_k = k + 1
+        self.latency.record_command(int(round(t / self.stepper.cfg.dt)), time.monotonic())
         self.stepper.command(t, u)
         if self.cfg.mode == "lockstep" and self.started and not self.stepper.done and self.stepper.has_current_command():
             self.step_and_publish()
@@ -188,16 +178,18 @@ class PlantNode(runtime.Node):
         if self.stepper.done:
             return
         if self.cfg.mode == "realtime":
+            if self.stepper.k == 0 and not self.stepper.has_current_command() and (
+                    time.monotonic() - self._t_first < self.cfg.command_timeout):
+                return  # the fixed rate starts with the loop closed: u_0 is the controller's first answer
             self.step_and_publish()
-        elif time.monotonic() - self._last_progress > max(self.cfg.command_timeout, 1.0):
-            # lockstep: no command within the timeout (wall clock): resend x_k a few times (the
-            # controller answers a repeated t_k with its cached command), then apply the safe rule
-            if self._retries < self.max_retries:
-                self._retries += 1
-                self.retransmits += 1
-                self.publish_sample()
-            else:
-                self.step_and_publish()
+            return
+        # lockstep, no command for t_k yet: after each timeout resend x_k (the controller answers a
+        # repeated t_k with its cached command); once the resends are used up, apply the safe rule
+        action = self.retry.poll(time.monotonic())
+        if action is RetryAction.RESEND:
+            self.publish_sample()
+        elif action is RetryAction.GIVE_UP:
+            self.step_and_publish()
 
 
 def main(args: list[str] | None = None) -> int:

@@ -12,12 +12,12 @@ import json
 import sys
 import time
 
-import yaml
-
 from spline_msgs_py import runtime, topics
 from spline_msgs_py.bag import BagWriter
 from spline_msgs_py.msg import schema_text
-from spline_plant.nodes.common import ReadyReporter, declare_run_parameters, layouts_for
+from spline_msgs_py.node import ReadyReporter, declare_run_parameters, layouts_for
+
+from ..scenario import parse_document_sections
 
 
 RECORDER_DEPTH = 100_000  # samples kept per topic while the recorder catches up (100 s at 1 kHz)
@@ -38,32 +38,48 @@ class RecorderNode(runtime.Node):
             "rosbag2_version", 9, "metadata.yaml format: 9 (Jazzy), 8 (pre-Jazzy), 5 (Humble's ros2 bag reads it)",
             read_only=True).value
         scn = cfg.scenario
-        plant = scn.build_plant()
-        order = int(scn.raw.get("reference", {}).get("order", 2))
-        lay = layouts_for(plant, order)
+        full = parse_document_sections(scn)
+        plant = full.plant_description
+        lay = layouts_for(plant, full.reference.order)
         meta = {
-            "scenario": scn.name, "mode": cfg.mode, "dt": scn.dt, "duration": cfg.duration,
+            "scenario": scn.name, "mode": cfg.mode, "dt": scn.timing.dt, "duration": cfg.duration,
             "rate_hz": cfg.rate_hz, "settle_time": scn.settle_time,
             "layout./plant/state": lay.state.label, "layout./reference": lay.reference.label,
             "layout./controller/command": lay.command.label,
             "outputs": json.dumps(list(plant.outputs.names)), "inputs": json.dumps(list(plant.inputs.names)),
-            "scenario_yaml": yaml.safe_dump(scn.raw, sort_keys=False),
+            "scenario_yaml": scn.to_yaml(),
         }
         self.writer = BagWriter(bag, split_seconds=split, flush_seconds=flush, metadata=meta,
                                 rosbag2_version=rosbag2_version)
         self._cpu0: list[float] = []  # CPU time at the first message (run CPU without start-up)
+        wait_for = [str(t) for t in self.declare_parameter(
+            "wait_for_publishers", [""], "subscribe to /plant/state only once each of these topics has a matched "
+            "publisher (this reader's view), so that the plant, which waits for the recorder among its "
+            "subscribers, starts when every writer of the run is recorded from its first sample; [''] = none",
+            read_only=True).value if t]
+        for t in wait_for:
+            topics.spec_for(t)  # a KeyError naming the topic and the known ones
         self.counts: dict[str, int] = {}
+        self.subs: dict[str, object] = {}
         for spec in topics.TOPICS.values():
             q = spec.qos
             self.writer.add_topic(spec.name, spec.msg_type_name, schema_text(spec.msg_type_name),
                                   {"history": q.history, "depth": q.depth, "reliability": q.reliability,
                                    "durability": q.durability})
-            # Same reliability/durability as the topic (so it matches), but a deep reader history:
-            # a reliable keep-last-10 reader loses samples whenever the recorder falls 10 behind.
-            deep = dataclasses.replace(q, history="keep_last", depth=RECORDER_DEPTH)
-            self.create_subscription(spec.msg_type, spec.name, self._writer_for(spec.name), deep, raw=True)
             self.counts[spec.name] = 0
+            if spec is not topics.PLANT_STATE or not wait_for:
+                self._subscribe(spec)
         self.ready = ReadyReporter(self, lambda: True)
+        if wait_for:
+            self.gate = ReadyReporter(self, lambda: all(self.subs[t].get_publisher_count() >= 1 for t in wait_for),
+                                      lambda: self._subscribe(topics.PLANT_STATE), quiet=True)
+
+    def _subscribe(self, spec: topics.TopicSpec) -> None:
+        # Same reliability/durability as the topic (so it matches), but a deep reader history:
+        # a reliable keep-last-10 reader loses samples whenever the recorder falls 10 behind.
+        deep = dataclasses.replace(spec.qos, history="keep_last", depth=RECORDER_DEPTH)
+        self.subs[spec.name] = self.create_subscription(spec.msg_type, spec.name, self._writer_for(spec.name), deep,
+                                                        raw=True)
 
     def _writer_for(self, topic: str):
         write = self.writer.write

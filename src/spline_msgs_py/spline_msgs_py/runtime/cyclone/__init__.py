@@ -16,7 +16,8 @@ executor sets the thread's timer slack to 1 ns and learns the remaining wake-up 
 online, so the busy-wait is typically ~0.1 ms per period).
 """
 
-from .context import Context, cyclone_qos, get_default_context, init, ok, shutdown, try_shutdown
+from ._dds import cyclone_qos
+from .context import Context, get_default_context, init, ok, shutdown, try_shutdown
 from .entities import Publisher, Subscription, Timer
 from .executor import SingleThreadedExecutor, get_global_executor, spin, spin_once, spin_until
 from .graph import TopicEndpointInfo

@@ -8,13 +8,12 @@ context also keeps this process's view of the ROS 2 graph: it publishes its node
 
 from __future__ import annotations
 
-import ctypes
 import os
 import signal
 import sys
 import threading
 import time
-from typing import TYPE_CHECKING, Any, Callable, Sequence
+from typing import Any, Callable, Protocol, Sequence
 
 from cyclonedds.builtin import (
     BuiltinDataReader, BuiltinTopicDcpsParticipant, BuiltinTopicDcpsPublication, BuiltinTopicDcpsSubscription,
@@ -27,84 +26,48 @@ from cyclonedds.domain import DomainParticipant
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
-from cyclonedds.util import duration
 
 from spline_msgs_py.msg.type_hashes import type_hash_user_data
-from spline_msgs_py.topics import QosProfile
+from spline_msgs_py.qos import QosProfile
 
 from .. import _log
 from ..arguments import RosArgs, parse_ros_args
 from ..dds_config import domain_id as _domain_id
 from ..dds_config import ensure_dds_config
 from ..errors import NotInitialized, SplineRuntimeError, TopicMismatch
+from ._dds import ANY_SAMPLE, MAX_WAIT_NS, cyclone_qos, delete_entity
 from .graph import DISCOVERY_QOS, DiscoveryLayout, discovery_layout, discovery_topic
 
-if TYPE_CHECKING:
-    from .executor import SingleThreadedExecutor
-    from .node import Node
+__all__ = ["Context", "ContextNode", "ContextExecutor", "init", "ok", "shutdown", "try_shutdown",
+           "get_default_context"]
 
-__all__ = ["Context", "init", "ok", "shutdown", "try_shutdown", "get_default_context", "cyclone_qos"]
 
-_ANY_SAMPLE = SampleState.Any | ViewState.Any | InstanceState.Any
-_MAX_WAIT_NS = 100_000_000  # upper bound of one blocking wait: signals are handled within this
+# ============================================================================ what the context holds
+# Nodes and executors register themselves with the context; these protocols say what of them
+# the context and its other users rely on, so this module needs neither .node nor .executor.
+class ContextNode(Protocol):
+    """What the context uses of its nodes (:class:`.node.Node` is one)."""
+
+    _rt_subs: list[Any]  # subscriptions: their ``_reader`` is announced on ros_discovery_info
+    _rt_pubs: list[Any]  # publishers: their ``_writer`` likewise
+
+    def get_name(self) -> str: ...
+
+    def get_namespace(self) -> str: ...
+
+    def destroy_node(self) -> bool: ...
+
+
+class ContextExecutor(Protocol):
+    """What a node uses of the executors registered with its context
+    (:class:`.executor.SingleThreadedExecutor` is one)."""
+
+    def _detach_stale(self) -> None: ...
+
+    def remove_node(self, node: Any) -> None: ...
 
 
 # ============================================================================ helpers
-def cyclone_qos(profile: QosProfile, user_data: bytes | None = None) -> Qos:
-    """Cyclone QoS for a :class:`~spline_msgs_py.topics.QosProfile`, XCDR1 pinned.
-
-    Parameters
-    ----------
-    profile : QosProfile
-    user_data : bytes, optional
-        USER_DATA of the endpoint (the runtime puts ``typehash=RIHS01_...;`` there).
-    """
-    reliability = (Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100))
-                   if profile.reliability == "reliable" else Policy.Reliability.BestEffort)
-    durability = (Policy.Durability.TransientLocal if profile.durability == "transient_local"
-                  else Policy.Durability.Volatile)
-    history = (Policy.History.KeepLast(profile.depth) if profile.history == "keep_last"
-               else Policy.History.KeepAll)
-    policies = [reliability, durability, history, Policy.DataRepresentation(use_cdrv0_representation=True)]
-    if user_data:
-        policies.append(Policy.Userdata(data=bytes(user_data)))
-    return Qos(*policies)
-
-
-def _delete_entity(entity: Entity | None) -> None:
-    """Delete a cyclonedds entity now (instead of at garbage collection)."""
-    if entity is None:
-        return
-    ref = getattr(entity, "_ref", None)
-    if ref is not None and ref in Entity._entities:
-        del Entity._entities[ref]
-        entity._delete(ref)
-
-
-_libc = None
-
-
-def _set_timer_slack_1ns() -> None:
-    """Linux: make this thread's timed waits wake within ~20 us instead of ~100 us (best effort)."""
-    global _libc
-    if not sys.platform.startswith("linux"):
-        return
-    try:
-        if _libc is None:
-            _libc = ctypes.CDLL(None, use_errno=True)
-        _libc.prctl(29, 1, 0, 0, 0)  # PR_SET_TIMERSLACK
-    except (OSError, AttributeError):
-        pass
-
-
-def _as_profile(qos: Any) -> QosProfile | None:
-    if qos is None or isinstance(qos, QosProfile):
-        return qos
-    if isinstance(qos, int) and not isinstance(qos, bool):
-        return QosProfile(depth=qos)
-    raise TypeError(f"qos_profile must be a spline_msgs_py.topics.QosProfile, an int depth or None, got {qos!r}")
-
-
 class _BuiltinReaders:
     """Readers of the DDS builtin topics (participants, publications, subscriptions) and their conditions."""
 
@@ -155,7 +118,7 @@ class Context:
         self.layout: DiscoveryLayout = discovery_layout()
         self.participant = _create_participant(self.domain_id)
         self.guard = GuardCondition(self.participant)
-        self.nodes: list[Node] = []
+        self.nodes: list[ContextNode] = []
         self._topics: dict[str, Topic] = {}
         self._shutdown_requested = False
         self._lock = threading.RLock()
@@ -167,11 +130,11 @@ class Context:
                                  user_data=type_hash_user_data(self.layout.type_hash))
         self._discovery_reader = DataReader(self.participant, self._discovery_topic,
                                             qos=reader_qos + Qos(Policy.IgnoreLocal.Participant))
-        self._discovery_cond = ReadCondition(self._discovery_reader, _ANY_SAMPLE)
+        self._discovery_cond = ReadCondition(self._discovery_reader, ANY_SAMPLE)
         self._peers: dict[bytes, list[Any]] = {}  # participant GUID -> its NodeEntitiesInfo list
         self._builtin: _BuiltinReaders | None = None
         self._signals = 0
-        self.executors: set[SingleThreadedExecutor] = set()  # registered by the executors
+        self.executors: set[ContextExecutor] = set()  # registered by the executors
         self.destroyed = False  # participant deleted (shutdown() done), not just requested
         self.entity_generation = 0  # bumped whenever a node's subscriptions/timers change (executors re-sync)
 
@@ -195,7 +158,7 @@ class Context:
         self.destroyed = True
         for node in list(self.nodes):
             node.destroy_node()
-        _delete_entity(self._discovery_writer)
+        delete_entity(self._discovery_writer)
         self._discovery_writer = None
         # Deleting the participant deletes all its children in C; forget their handles too, so
         # that garbage-collecting the Python objects later never deletes a reused handle.
@@ -207,7 +170,7 @@ class Context:
                     owned.append(ref)
             except Exception:  # noqa: BLE001 - a stale handle: nothing to forget
                 pass
-        _delete_entity(self.participant)
+        delete_entity(self.participant)
         for ref in owned:
             Entity._entities.pop(ref, None)
 
@@ -346,7 +309,7 @@ class Context:
                 now = time.monotonic_ns()
                 if end is not None and now >= end:
                     return False
-                ws.wait(_MAX_WAIT_NS if end is None else min(_MAX_WAIT_NS, end - now))
+                ws.wait(MAX_WAIT_NS if end is None else min(MAX_WAIT_NS, end - now))
             return False
         finally:
             for cond in conditions:
@@ -354,7 +317,7 @@ class Context:
                     ws.detach(cond)
                 except DDSException:
                     pass
-            _delete_entity(ws)
+            delete_entity(ws)
 
 
 _context: Context | None = None

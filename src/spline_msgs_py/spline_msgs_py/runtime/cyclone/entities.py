@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import TYPE_CHECKING, Any, Callable
+from typing import TYPE_CHECKING, Any, Callable, Protocol
 
 from cyclonedds._clayer import ddspy_take, ddspy_write
 from cyclonedds.core import DDSException, Listener, ReadCondition
@@ -14,66 +14,91 @@ from cyclonedds.sub import DataReader
 
 from spline_msgs_py.convert import clock_message_cdr, float64_multiarray_cdr
 from spline_msgs_py.msg import idl as _idl
-from spline_msgs_py.topics import QosProfile
+from spline_msgs_py.qos import QosProfile
 
-from .context import _ANY_SAMPLE, _delete_entity, cyclone_qos
+from ._dds import ANY_SAMPLE, cyclone_qos, delete_entity
 from .graph import endpoint_user_data
 
 if TYPE_CHECKING:
-    from .node import Node
+    from .context import Context
 
-__all__ = ["Publisher", "Subscription", "Timer"]
+__all__ = ["Publisher", "Subscription", "Timer", "EntityOwner"]
 
 _TAKE_BATCH = 32  # samples per take; _dispatch takes again while batches come back full ...
 _MAX_PER_DISPATCH = 256  # ... up to this many, so that a flood cannot starve timers and other readers
 
 
 # ============================================================================ entities
-def _wait_matched(entity: "Publisher | Subscription", count: int, timeout_sec: float | None) -> bool:
-    """Wait on the entity's match condition (set by the DDS listener), in slices so that a
-    SIGINT/SIGTERM (which only sets the context's flag) ends the wait within 0.1 s."""
-    ctx = entity._node._rt_ctx
-    end = None if timeout_sec is None else time.monotonic() + timeout_sec
-    with entity._cv:
-        while entity._matched < count:
-            if not ctx.ok():
-                return False
-            remaining = 0.1 if end is None else min(0.1, end - time.monotonic())
-            if remaining <= 0:
-                return False
-            entity._cv.wait(remaining)
-        return True
+class EntityOwner(Protocol):
+    """The node an entity belongs to (:class:`.node.Node` is one)."""
+
+    _rt_ctx: Context
+
+    def destroy_publisher(self, publisher: Publisher) -> bool: ...
+
+    def destroy_subscription(self, subscription: Subscription) -> bool: ...
+
+    def destroy_timer(self, timer: Timer) -> bool: ...
 
 
-class Publisher:
-    """A DataWriter on ``rt/<topic>``; create with :meth:`Node.create_publisher`.
+class _Endpoint:
+    """What a :class:`Publisher` and a :class:`Subscription` share: the topic, its QoS and the
+    count of matched endpoints, kept by the DDS listener."""
 
-    Its USER_DATA carries the type hash (``typehash=RIHS01_...;``), as rmw's writers do.
-    """
-
-    def __init__(self, node: "Node", msg_type: type, topic: str, profile: QosProfile) -> None:
+    def __init__(self, node: EntityOwner, msg_type: type, topic: str, profile: QosProfile) -> None:
         self.msg_type = msg_type
         self.topic_name = topic
         self.qos_profile = profile
         self._node = node
         self._cv = threading.Condition()
         self._matched = 0
-        listener = Listener(on_publication_matched=self._on_matched)
-        dds_topic = node._rt_ctx.topic("rt" + topic, msg_type)
-        qos = cyclone_qos(profile, user_data=endpoint_user_data(msg_type))  # typehash=RIHS01_...;
-        self._writer = DataWriter(node._rt_ctx.participant, dds_topic, qos=qos, listener=listener)
-        self._ref = self._writer._ref
-        # Float64MultiArray and Clock objects: convert's direct serializers (~2 us instead of ~15-20 us)
-        self._fast = {_idl.Float64MultiArray: float64_multiarray_cdr, _idl.Clock: clock_message_cdr}.get(msg_type)
+
+    def _create_entity(self, entity_cls: type, matched_event: str) -> Any:
+        """The DataWriter/DataReader on ``rt/<topic>``; ``matched_event`` names the listener
+        callback that keeps the match count."""
+        ctx = self._node._rt_ctx
+        listener = Listener(**{matched_event: self._on_matched})
+        dds_topic = ctx.topic("rt" + self.topic_name, self.msg_type)
+        qos = cyclone_qos(self.qos_profile, user_data=endpoint_user_data(self.msg_type))  # typehash=RIHS01_...;
+        return entity_cls(ctx.participant, dds_topic, qos=qos, listener=listener)
 
     @property
     def topic(self) -> str:
         return self.topic_name
 
-    def _on_matched(self, writer: Any, status: Any) -> None:
+    def _on_matched(self, entity: Any, status: Any) -> None:
         with self._cv:
             self._matched = int(status.current_count)
             self._cv.notify_all()
+
+    def _wait_matched(self, count: int, timeout_sec: float | None) -> bool:
+        """Wait on the match condition (set by the DDS listener), in slices so that a
+        SIGINT/SIGTERM (which only sets the context's flag) ends the wait within 0.1 s."""
+        ctx = self._node._rt_ctx
+        end = None if timeout_sec is None else time.monotonic() + timeout_sec
+        with self._cv:
+            while self._matched < count:
+                if not ctx.ok():
+                    return False
+                remaining = 0.1 if end is None else min(0.1, end - time.monotonic())
+                if remaining <= 0:
+                    return False
+                self._cv.wait(remaining)
+            return True
+
+
+class Publisher(_Endpoint):
+    """A DataWriter on ``rt/<topic>``; create with :meth:`Node.create_publisher`.
+
+    Its USER_DATA carries the type hash (``typehash=RIHS01_...;``), as rmw's writers do.
+    """
+
+    def __init__(self, node: EntityOwner, msg_type: type, topic: str, profile: QosProfile) -> None:
+        super().__init__(node, msg_type, topic, profile)
+        self._writer = self._create_entity(DataWriter, "on_publication_matched")
+        self._ref = self._writer._ref
+        # Float64MultiArray and Clock objects: convert's direct serializers (~2 us instead of ~15-20 us)
+        self._fast = {_idl.Float64MultiArray: float64_multiarray_cdr, _idl.Clock: clock_message_cdr}.get(msg_type)
 
     def publish(self, msg: Any) -> None:
         """Publish a message of ``msg_type``, or already-serialized CDR ``bytes`` (header included)."""
@@ -104,48 +129,31 @@ class Publisher:
 
     def wait_for_subscriptions(self, count: int = 1, timeout_sec: float | None = None) -> bool:
         """Block until at least ``count`` subscriptions are matched (event-driven); False on timeout/shutdown."""
-        return _wait_matched(self, count, timeout_sec)
+        return self._wait_matched(count, timeout_sec)
 
     def destroy(self) -> bool:
         return self._node.destroy_publisher(self)
 
     def _delete(self) -> None:
-        _delete_entity(self._writer)
+        delete_entity(self._writer)
 
 
-class Subscription:
+class Subscription(_Endpoint):
     """A DataReader on ``rt/<topic>``; create with :meth:`Node.create_subscription`.
 
     Its USER_DATA carries the type hash (``typehash=RIHS01_...;``), as rmw's readers do.
     """
 
-    def __init__(self, node: "Node", msg_type: type, topic: str, callback: Callable[[Any], Any],
+    def __init__(self, node: EntityOwner, msg_type: type, topic: str, callback: Callable[[Any], Any],
                  profile: QosProfile, raw: bool) -> None:
-        self.msg_type = msg_type
-        self.topic_name = topic
+        super().__init__(node, msg_type, topic, profile)
         self.callback = callback
-        self.qos_profile = profile
         self.raw = raw
-        self._node = node
-        self._cv = threading.Condition()
-        self._matched = 0
-        listener = Listener(on_subscription_matched=self._on_matched)
-        dds_topic = node._rt_ctx.topic("rt" + topic, msg_type)
-        qos = cyclone_qos(profile, user_data=endpoint_user_data(msg_type))  # typehash=RIHS01_...;
-        self._reader = DataReader(node._rt_ctx.participant, dds_topic, qos=qos, listener=listener)
+        self._reader = self._create_entity(DataReader, "on_subscription_matched")
         self._reader_ref = self._reader._ref
-        self._cond = ReadCondition(self._reader, _ANY_SAMPLE)
+        self._cond = ReadCondition(self._reader, ANY_SAMPLE)
         self._deserialize = msg_type.deserialize
         self._deleted = False
-
-    @property
-    def topic(self) -> str:
-        return self.topic_name
-
-    def _on_matched(self, reader: Any, status: Any) -> None:
-        with self._cv:
-            self._matched = int(status.current_count)
-            self._cv.notify_all()
 
     def get_publisher_count(self) -> int:
         """Number of matched publishers."""
@@ -153,7 +161,7 @@ class Subscription:
 
     def wait_for_publishers(self, count: int = 1, timeout_sec: float | None = None) -> bool:
         """Block until at least ``count`` publishers are matched (event-driven); False on timeout/shutdown."""
-        return _wait_matched(self, count, timeout_sec)
+        return self._wait_matched(count, timeout_sec)
 
     def _dispatch(self) -> int:
         """Take what is available (up to ``_MAX_PER_DISPATCH``) and call the callback once per
@@ -161,7 +169,7 @@ class Subscription:
         n = 0
         callback, deserialize = self.callback, (None if self.raw else self._deserialize)
         while True:
-            batch = ddspy_take(self._reader_ref, _ANY_SAMPLE, _TAKE_BATCH)
+            batch = ddspy_take(self._reader_ref, ANY_SAMPLE, _TAKE_BATCH)
             if batch.__class__ is int:
                 if batch < 0:
                     raise DDSException(batch, f"take on {self.topic_name!r}")
@@ -178,8 +186,8 @@ class Subscription:
 
     def _delete(self) -> None:
         self._deleted = True
-        _delete_entity(self._cond)
-        _delete_entity(self._reader)
+        delete_entity(self._cond)
+        delete_entity(self._reader)
 
 
 class Timer:
@@ -199,7 +207,7 @@ class Timer:
         How late [ns] the last callback started relative to its deadline.
     """
 
-    def __init__(self, node: "Node", period_s: float, callback: Callable[[], Any]) -> None:
+    def __init__(self, node: EntityOwner, period_s: float, callback: Callable[[], Any]) -> None:
         period_ns = int(round(float(period_s) * 1e9))
         if period_ns <= 0:
             raise ValueError(f"timer_period_sec must be > 0, got {period_s!r}")

@@ -11,7 +11,8 @@ from cyclonedds.core import DDSException, Entity, WaitSet
 from cyclonedds.internal import load_cyclonedds
 
 from . import context as _context_mod
-from .context import _MAX_WAIT_NS, _require_context, _set_timer_slack_1ns
+from ._dds import MAX_WAIT_NS, set_timer_slack_1ns
+from .context import _require_context
 from .entities import Subscription, Timer
 from .node import Node
 
@@ -187,7 +188,7 @@ class SingleThreadedExecutor:
         """
         thread = threading.get_ident()
         if thread != self._thread:
-            _set_timer_slack_1ns()
+            set_timer_slack_1ns()
             self._thread = thread
         ctx = self._rt_ctx
         if ctx.destroyed:
@@ -211,7 +212,7 @@ class SingleThreadedExecutor:
                 coarse = deadline - lead
                 if limit is None or coarse < limit:
                     limit, aim_timer = coarse, True
-            wait = _MAX_WAIT_NS if limit is None else min(_MAX_WAIT_NS, limit - now)
+            wait = MAX_WAIT_NS if limit is None else min(MAX_WAIT_NS, limit - now)
             if wait > 0:
                 xs = self._xs
                 triggered = _ws_wait(self._ws_ref, xs, len(xs), wait)

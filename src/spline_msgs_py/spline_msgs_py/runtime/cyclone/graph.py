@@ -30,7 +30,7 @@ from spline_msgs_py.msg import idl as _idl
 from spline_msgs_py.msg.type_hashes import (
     humble_type_hash, parse_type_hash_user_data, type_hash, type_hash_user_data,
 )
-from spline_msgs_py.topics import QosProfile
+from spline_msgs_py.qos import QosProfile
 
 __all__ = [
     "DISTRO_ENV", "DISCOVERY_LAYOUTS", "DISCOVERY_TOPIC", "DISCOVERY_QOS", "INVALID_TYPE_HASH",
@@ -117,7 +117,7 @@ def discovery_topic(participant: Any, layout: DiscoveryLayout) -> Topic:
 
 
 def profile_of(qos: Any) -> QosProfile | None:
-    """The :class:`~spline_msgs_py.topics.QosProfile` of a discovered endpoint's Cyclone QoS (None if unmappable)."""
+    """The :class:`~spline_msgs_py.qos.QosProfile` of a discovered endpoint's Cyclone QoS (None if unmappable)."""
     try:
         policies = (qos[Policy.Reliability], qos[Policy.Durability], qos[Policy.History])
     except (KeyError, TypeError):

@@ -5,13 +5,14 @@ from __future__ import annotations
 from typing import Any, Callable, Iterable, Sequence
 
 from spline_msgs_py import msg as _msg
-from spline_msgs_py.topics import CLOCK_READER, CLOCK_TOPIC, DEFAULT, TOPICS, QosProfile
+from spline_msgs_py.qos import QosProfile
+from spline_msgs_py.topics import CLOCK_READER, CLOCK_TOPIC, DEFAULT, TOPICS
 
 from .. import _log
 from ..arguments import ParamEntry, overrides_for_node, parse_ros_args
 from ..errors import TopicMismatch
 from ..parameters import Parameter, SetParametersResult
-from .context import Context, _as_profile, _require_context
+from .context import Context, _require_context
 from .entities import Publisher, Subscription, Timer
 from .graph import TopicEndpointInfo
 from .node_parameters import ParametersMixin
@@ -19,6 +20,14 @@ from .node_parameters import ParametersMixin
 __all__ = ["Node"]
 
 _NODE_NAME_CHARS = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_")
+
+
+def _as_profile(qos: Any) -> QosProfile | None:
+    if qos is None or isinstance(qos, QosProfile):
+        return qos
+    if isinstance(qos, int) and not isinstance(qos, bool):
+        return QosProfile(depth=qos)
+    raise TypeError(f"qos_profile must be a spline_msgs_py.qos.QosProfile, an int depth or None, got {qos!r}")
 
 
 # ============================================================================ node
@@ -186,27 +195,23 @@ class Node(ParametersMixin):
         return timer
 
     def destroy_publisher(self, pub: Publisher) -> bool:
-        if pub not in self._rt_pubs:
-            return False
-        self._rt_pubs.remove(pub)
-        pub._delete()
-        self._changed()
-        return True
+        return self._destroy_entity(self._rt_pubs, pub, pub._delete)
 
     def destroy_subscription(self, sub: Subscription) -> bool:
-        if sub not in self._rt_subs:
-            return False
-        self._rt_subs.remove(sub)
-        self._changed()  # executors detach the read condition before it is deleted
-        sub._delete()
-        return True
+        return self._destroy_entity(self._rt_subs, sub, sub._delete)
 
     def destroy_timer(self, timer: Timer) -> bool:
-        if timer not in self._rt_timers:
+        return self._destroy_entity(self._rt_timers, timer, timer.cancel)
+
+    def _destroy_entity(self, entities: list[Any], entity: Any, release: Callable[[], None]) -> bool:
+        """Take ``entity`` off the node (False if it is not one of its ``entities``), then
+        ``release`` it.  Executors and ``ros_discovery_info`` drop it first, as rmw does: an
+        executor detaches a subscription's read condition before the reader is deleted."""
+        if entity not in entities:
             return False
-        self._rt_timers.remove(timer)
-        timer.cancel()
+        entities.remove(entity)
         self._changed()
+        release()
         return True
 
     @property

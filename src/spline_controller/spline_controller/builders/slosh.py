@@ -1,0 +1,334 @@
+"""Scenario builders for the fuel-slosh controllers (seed Chapter 5).
+
+Rows of :data:`spline_controller.builders.CONTROLLER_BUILDERS`:
+
+- ``slosh_siso_adaptive``: Sec. 5.1 design, one channel ``theta`` (relative degree 2), input ``F_T``;
+- ``slosh_gimbal_adaptive``: Sec. 5.2 design, channels ``v_z`` (and ``theta``, optionally ``psi``),
+  inputs ``delta, F_T, M`` with weighted minimum-norm allocation;
+- ``slosh_siso_seed``: the seed's (5.45)/(5.52)/(5.53) run literally (a demonstration).
+
+The first two build the same :class:`~.controllers.slosh.SlidingSplineController`; they differ
+only in their defaults. Both run on any slosh model whose states provide the features they use
+(so the single-slosh controllers also run on ``slosh_multimass``, which has unmodelled modes).
+
+Features (controller signals) are named; a name is resolved against the plant's states (from
+its description):
+a state name; ``psi``/``psi_dot`` -> ``psi_1``/``psi_dot_1`` on the multi-mass model (only the
+first mode is "measured"); ``psi_dot = theta_f_dot - theta_dot`` on the SISO model;
+``theta_f_dot = theta_dot + psi_dot`` on the body-frame models.
+
+Spline specs are :func:`~.common.build_approximator` specs plus ``inputs: [feature, ...]``::
+
+    {type: spline, inputs: [psi, psi_dot], axes: [{domain: [-0.3, 0.3], n: 4}, {...}],
+     theta0: 0.0, gamma: 1.0, lower: -1, upper: 1, sigma: 0.0}
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from spline_msgs_py.description import PlantDescription
+from spline_msgs_py.scenario import ScenarioError, check_keys, number, numbers, section
+
+from ..adaptation import AdaptiveBound, AdaptiveSpline
+from ..config import BuildContext
+from ..controllers.slosh import Feature, SeedSISOController, SlidingChannel, SlidingSplineController
+from ..errors import ControllerConfigError
+from ..nominal import require
+from .common import build_approximator
+
+__all__ = ["resolve_feature", "build_slosh_spline", "build_sliding_controller", "build_siso_adaptive",
+           "build_gimbal_adaptive", "build_seed_siso", "gimbal_null_space_map"]
+
+#: rate feature of each relative-degree-2 output
+_RATE = {"theta": "theta_dot", "psi": "psi_dot", "psi_1": "psi_dot_1"}
+
+
+def resolve_feature(plant: PlantDescription, name: str, field: str) -> Feature:
+    """The :class:`Feature` called ``name`` on ``plant`` (``ScenarioError`` naming ``field``)."""
+    st = plant.states.names
+    if not isinstance(name, str):
+        raise ControllerConfigError(field, f"expected a signal name, got {name!r}")
+    if name in st:
+        return Feature(name, st.index(name))
+    if name in ("psi", "psi_dot") and f"{name}_1" in st:
+        return Feature(name, st.index(f"{name}_1"))
+    if name == "psi_dot" and "theta_f_dot" in st and "theta_dot" in st:
+        return Feature(name, st.index("theta_f_dot"), st.index("theta_dot"), -1.0)
+    if name == "theta_f_dot" and "theta_dot" in st:
+        pd = "psi_dot" if "psi_dot" in st else ("psi_dot_1" if "psi_dot_1" in st else None)
+        if pd is not None:
+            return Feature(name, st.index("theta_dot"), st.index(pd), 1.0)
+    raise ControllerConfigError(field, f"unknown signal {name!r} for this plant (states: {list(st)})")
+
+
+class _Features:
+    """Collects the features a controller uses, by name, without duplicates."""
+
+    def __init__(self, plant: PlantDescription) -> None:
+        self.plant = plant
+        self.items: list[Feature] = []
+        self.index: dict[str, int] = {}
+
+    def get(self, name: str, field: str) -> int:
+        if name not in self.index:
+            self.items.append(resolve_feature(self.plant, name, field))
+            self.index[name] = len(self.items) - 1
+        return self.index[name]
+
+
+def build_slosh_spline(spec: Any, field: str, feats: _Features) -> tuple[AdaptiveSpline | float, tuple[int, ...]]:
+    """A fixed number or an :class:`AdaptiveSpline` with its feature inputs."""
+    if not isinstance(spec, Mapping):
+        return build_approximator(spec, field), (0,)  # a fixed number reads no feature
+    spec = dict(spec)
+    inputs = spec.pop("inputs", None)
+    spec.setdefault("type", "spline")
+    if spec["type"] == "constant":
+        return build_approximator(spec, field), (0,)
+    if inputs is None:
+        raise ControllerConfigError(f"{field}.inputs", "missing (the features the spline reads)")
+    if not isinstance(inputs, list) or not inputs:
+        raise ControllerConfigError(f"{field}.inputs", "expected a non-empty list of signal names")
+    if "fit" in spec:
+        raise ControllerConfigError(f"{field}.fit", "offline fitting is not available for slosh splines")
+    idx = tuple(feats.get(n, f"{field}.inputs[{i}]") for i, n in enumerate(inputs))
+    approx = build_approximator(spec, field)
+    if not isinstance(approx, AdaptiveSpline):
+        raise ControllerConfigError(f"{field}.type", "expected a spline or a constant")
+    if approx.basis.d != len(idx):
+        raise ControllerConfigError(f"{field}.inputs", f"{len(idx)} inputs for a {approx.basis.d}-D basis")
+    return approx, idx
+
+
+def _bound(spec: Any, field: str) -> AdaptiveBound | None:
+    if spec is None:
+        return None
+    check_keys(spec, {"gamma", "epsilon", "sigma", "eta0", "upper"}, field)
+    try:
+        return AdaptiveBound(
+            number(section(spec, "gamma", field), f"{field}.gamma", positive=True),
+            number(section(spec, "epsilon", field), f"{field}.epsilon", positive=True),
+            sigma=number(spec.get("sigma", 0.0), f"{field}.sigma", nonneg=True),
+            eta0=number(spec.get("eta0", 0.0), f"{field}.eta0", nonneg=True),
+            upper=number(spec.get("upper", math.inf), f"{field}.upper", positive=True)
+            if "upper" in spec else math.inf,
+        )
+    except ValueError as exc:
+        if isinstance(exc, ScenarioError):
+            raise
+        raise ControllerConfigError(field, str(exc)) from None
+
+
+def _v_x_source(plant: PlantDescription, field: str):
+    law = plant.get("v_x_law")
+    if law is not None:  # prescribed axial velocity v_x(t) = v_x0 + a t of the reduced models
+        v0, a = float(law[0]), float(law[1])
+        return lambda t, xl: v0 + a * t
+    if "v_x" in plant.states.names:
+        i = plant.states.index("v_x")
+        return lambda t, xl: xl[i]
+    raise ControllerConfigError(field, "kinematic: this plant has no axial velocity v_x")
+
+
+def gimbal_null_space_map(F_L: float, p: float, scale: tuple[float, float, float]) -> np.ndarray:
+    """Input map ``u = (delta, F_T, M) = P v`` of the gimbal null-space rule, shape (3, 2).
+
+    ``v = (F_z, M_c)``: the lateral force ``F_T + F_L delta`` [N] and the moment about the vehicle's
+    centre of mass ``M + F_L p delta`` [N m]; every slosh model's input matrix satisfies
+    ``g_delta = F_L g_FT + F_L p g_M`` exactly, so ``g(x) u = g_FT F_z + g_M M_c`` for every ``u``
+    with these two values. Of all such ``u``, ``P v`` minimises
+    ``(delta/scale_0)^2 + (F_T/scale_1)^2 + (M/scale_2)^2``:
+    ``delta = c_1 F_z + c_2 M_c`` with ``c_1 = (F_L/scale_1^2)/den``, ``c_2 = (F_L p/scale_2^2)/den``,
+    ``den = 1/scale_0^2 + F_L^2/scale_1^2 + (F_L p)^2/scale_2^2``; then ``F_T = F_z - F_L delta``,
+    ``M = M_c - F_L p delta``.
+    """
+    sd, sf, sm = (float(v) for v in scale)
+    if min(sd, sf, sm) <= 0 or not all(map(math.isfinite, (sd, sf, sm))):
+        raise ValueError(f"scale: actuator scales must be finite and > 0, got {scale}")
+    den = 1.0 / sd**2 + F_L**2 / sf**2 + (F_L * p) ** 2 / sm**2
+    c1 = F_L / sf**2 / den
+    c2 = F_L * p / sm**2 / den
+    return np.array([[c1, c2], [1.0 - F_L * c1, -F_L * c2], [-F_L * p * c1, 1.0 - F_L * p * c2]])
+
+
+def _named_input_map(spec: Mapping[str, Any], plant: PlantDescription, nv: int, field: str) -> np.ndarray:
+    rule = section(spec, "rule", field)
+    names = list(plant.inputs.names)
+    if rule == "gimbal_null_space":
+        check_keys(spec, {"rule", "actuator_scale"}, field)
+        if names != ["delta", "F_T", "M"]:
+            raise ControllerConfigError(f"{field}.rule", "gimbal_null_space needs a gimbal plant (inputs delta, F_T, M)")
+        why = "gimbal_null_space needs the gimbal plant's F_L and p"
+        F_L, p = (float(require(plant, k, f"{field}.rule", why)) for k in ("F_L", "p"))
+        if nv != 2:
+            raise ControllerConfigError(f"{field}.rule", "gimbal_null_space has two controller inputs (F_z, M_c)")
+        scale = numbers(section(spec, "actuator_scale", field), f"{field}.actuator_scale", 3)
+        try:
+            return gimbal_null_space_map(F_L, p, tuple(scale))
+        except ValueError as exc:
+            raise ControllerConfigError(f"{field}.actuator_scale", str(exc)) from None
+    if rule == "siso_jet":
+        check_keys(spec, {"rule"}, field)
+        if names[-2:] != ["F_T", "M"] or nv != 1:
+            raise ControllerConfigError(f"{field}.rule", "siso_jet maps one F_T onto a body-frame plant's (F_T, M)")
+        d = float(require(plant, "d", f"{field}.rule", "siso_jet needs the jet's lever arm d"))
+        # The SISO model's jet acts d aft of the vehicle CM: on a body-frame model that is F_T at
+        # the CM plus M = d F_T (slosh_models.md: SISO(damped) == mimo_full with M = d F_T).
+        col = [0.0] * (len(names) - 2) + [1.0, d]
+        return np.array(col).reshape(-1, 1)
+    raise ControllerConfigError(f"{field}.rule", f"unknown {rule!r} (gimbal_null_space, siso_jet)")
+
+
+_CHANNEL_KEYS = {"output", "rate", "lam", "c_int", "k", "accel_scale", "kinematic", "robust_gain",
+                 "epsilon", "f_hat", "g_hat", "bound"}
+
+
+def build_sliding_controller(params: Mapping[str, Any], plant: PlantDescription, ctx: BuildContext, field: str, *,
+                             default_inputs: list[str] | None = None) -> SlidingSplineController:
+    """:class:`SlidingSplineController` from a scenario's ``controller.params``."""
+    check_keys(params, {"channels", "inputs", "input_map", "input_scale", "u_max", "g_floor", "adapt"}, field)
+    adapt = params.get("adapt", True)
+    if not isinstance(adapt, bool):
+        raise ControllerConfigError(f"{field}.adapt", f"expected true or false, got {adapt!r}")
+    inputs = params.get("inputs", default_inputs or list(plant.inputs.names))
+    if not isinstance(inputs, list) or not inputs or not all(isinstance(n, str) for n in inputs):
+        raise ControllerConfigError(f"{field}.inputs", "expected a non-empty list of input names")
+    nv = len(inputs)
+    if "input_map" in params:
+        rows = params["input_map"]
+        if isinstance(rows, Mapping):
+            input_map = _named_input_map(rows, plant, nv, f"{field}.input_map")
+        else:
+            if not isinstance(rows, list) or len(rows) != plant.n_inputs:
+                raise ControllerConfigError(f"{field}.input_map", f"expected {plant.n_inputs} rows (one per plant input) "
+                                    "or a rule {rule: gimbal_null_space | siso_jet, ...}")
+            input_map = np.array([numbers(r, f"{field}.input_map[{i}]", nv) for i, r in enumerate(rows)])
+    else:
+        if inputs != list(plant.inputs.names):
+            raise ControllerConfigError(f"{field}.inputs", f"{inputs} are not the plant's inputs "
+                                f"{list(plant.inputs.names)}; give input_map")
+        input_map = None
+    scale = numbers(params.get("input_scale", [1.0] * nv), f"{field}.input_scale", nv)
+    u_max_spec = params.get("u_max")
+    u_max = None if u_max_spec is None else numbers(u_max_spec, f"{field}.u_max")
+    g_floor = number(params.get("g_floor", 0.05), f"{field}.g_floor", positive=True)
+
+    feats = _Features(plant)
+    chans_spec = section(params, "channels", field)
+    if not isinstance(chans_spec, list) or not chans_spec:
+        raise ControllerConfigError(f"{field}.channels", "expected a non-empty list")
+    channels, f_hat, f_in, g_hat, g_in, bounds = [], [], [], [], [], []
+    kinematic = False
+    ref_order = ctx.reference_order
+    for ci, cs in enumerate(chans_spec):
+        f = f"{field}.channels[{ci}]"
+        check_keys(cs, _CHANNEL_KEYS, f)
+        out = section(cs, "output", f)
+        oi = feats.get(out, f"{f}.output")
+        out_state = plant.states.names[feats.items[oi].plus]
+        if out_state not in plant.outputs.names:
+            raise ControllerConfigError(f"{f}.output", f"{out!r} is not an output of the plant {list(plant.outputs.names)}")
+        ref_row = plant.outputs.names.index(out_state)
+        rate_name = cs.get("rate", _RATE.get(out, _RATE.get(out_state)))
+        rate = None if rate_name is None else feats.get(rate_name, f"{f}.rate")
+        rd = 1 if rate is None else 2
+        if ref_order < rd:
+            raise ControllerConfigError("reference.order", f"channel {out} has relative degree {rd}; the reference gives "
+                                f"only {ref_order} derivatives")
+        kin = bool(cs.get("kinematic", False))
+        kinematic |= kin
+        try:
+            channels.append(SlidingChannel(
+                name=str(out), output=oi, ref_row=ref_row, rate=rate,
+                lam=number(cs.get("lam", 0.0), f"{f}.lam", nonneg=True),
+                c_int=number(cs.get("c_int", 0.0), f"{f}.c_int", nonneg=True),
+                k=number(section(cs, "k", f), f"{f}.k", positive=True),
+                accel_scale=number(cs.get("accel_scale", 1.0), f"{f}.accel_scale", positive=True),
+                kinematic=kin,
+                robust_gain=number(cs.get("robust_gain", 0.0), f"{f}.robust_gain", nonneg=True),
+                epsilon=number(cs.get("epsilon", 0.01), f"{f}.epsilon", positive=True),
+            ))
+        except ValueError as exc:
+            if isinstance(exc, ScenarioError):
+                raise
+            raise ControllerConfigError(f, str(exc)) from None
+        fa, fi = build_slosh_spline(cs.get("f_hat", 0.0), f"{f}.f_hat", feats)
+        f_hat.append(fa)
+        f_in.append(fi)
+        gs = section(cs, "g_hat", f)
+        if not isinstance(gs, list) or len(gs) != nv:
+            raise ControllerConfigError(f"{f}.g_hat", f"expected a list of {nv} specs (one per input {inputs})")
+        row, rin = [], []
+        for j, gj in enumerate(gs):
+            ga, gi = build_slosh_spline(gj, f"{f}.g_hat[{j}]", feats)
+            row.append(ga)
+            rin.append(gi)
+        g_hat.append(row)
+        g_in.append(rin)
+        bounds.append(_bound(cs.get("bound"), f"{f}.bound"))
+    v_x = _v_x_source(plant, f"{field}.channels") if kinematic else None
+    theta_dot = feats.get("theta_dot", f"{field}.channels") if kinematic else None
+    try:
+        return SlidingSplineController(
+            feats.items, channels, f_hat, f_in, g_hat, g_in, bounds=bounds, input_scale=scale,
+            input_map=input_map, u_max=u_max, g_floor=g_floor, v_x=v_x, theta_dot=theta_dot, adapt=adapt)
+    except ValueError as exc:
+        if isinstance(exc, ScenarioError):
+            raise
+        raise ControllerConfigError(field, str(exc)) from None
+
+
+def build_siso_adaptive(params: Mapping[str, Any], plant: PlantDescription, ctx: BuildContext,
+                        field: str) -> SlidingSplineController:
+    """Sec. 5.1's design: the sliding controller with input ``F_T`` by default."""
+    return build_sliding_controller(params, plant, ctx, field, default_inputs=["F_T"])
+
+
+def build_gimbal_adaptive(params: Mapping[str, Any], plant: PlantDescription, ctx: BuildContext,
+                          field: str) -> SlidingSplineController:
+    """Sec. 5.2's design: the sliding controller on all the plant's inputs by default."""
+    return build_sliding_controller(params, plant, ctx, field)
+
+
+def build_seed_siso(params: Mapping[str, Any], plant: PlantDescription, ctx: BuildContext,
+                    field: str) -> SeedSISOController:
+    """:class:`SeedSISOController` (the seed's SISO laws, literally) from ``controller.params``."""
+    check_keys(params, {"lam", "kappa", "d_min", "u_max", "inputs", "f2", "f3", "g2", "g3", "adapt"}, field)
+    if plant.n_inputs != 1:
+        raise ControllerConfigError(field, "slosh_siso_seed drives the single-input SISO model")
+    adapt = params.get("adapt", True)
+    if not isinstance(adapt, bool):
+        raise ControllerConfigError(f"{field}.adapt", f"expected true or false, got {adapt!r}")
+    if ctx.reference_order < 4:
+        raise ControllerConfigError("reference.order", "the seed's (5.45) needs y_d up to its 4th derivative (order: 4)")
+    feats = _Features(plant)
+    for n in ("theta", "theta_dot", "theta_f_dot", "psi"):
+        feats.get(n, field)
+    names = params.get("inputs", ["theta", "theta_dot", "theta_f_dot", "psi"])
+    if not isinstance(names, list) or not names:
+        raise ControllerConfigError(f"{field}.inputs", "expected a non-empty list of signal names")
+    idx = [feats.get(n, f"{field}.inputs[{i}]") for i, n in enumerate(names)]
+    if len(feats.items) != 4:
+        raise ControllerConfigError(f"{field}.inputs", "the seed's splines read (theta, theta_dot, theta_f_dot, psi) only")
+    est = []
+    for key in ("f2", "f3", "g2", "g3"):
+        spec = params.get(key, 0.0)
+        a = build_approximator({k: v for k, v in spec.items() if k != "inputs"} if isinstance(spec, Mapping) else spec,
+                               f"{field}.{key}")
+        if isinstance(a, AdaptiveSpline) and a.basis.d != len(idx):
+            raise ControllerConfigError(f"{field}.{key}", f"a {a.basis.d}-D basis for {len(idx)} inputs")
+        est.append(a)
+    lam = params.get("lam", 1.0)
+    lam_v = numbers(lam, f"{field}.lam")
+    try:
+        return SeedSISOController(
+            feats.items, *est, idx, lam=lam_v[0] if len(lam_v) == 1 else lam_v,
+            kappa=number(params.get("kappa", 1.0), f"{field}.kappa", nonneg=True),
+            d_min=number(params.get("d_min", 1e-6), f"{field}.d_min", positive=True),
+            u_max=number(params.get("u_max", 1000.0), f"{field}.u_max", positive=True), adapt=adapt)
+    except ValueError as exc:
+        raise ControllerConfigError(field, str(exc)) from None
