@@ -242,7 +242,7 @@ def launch(
         # stream of the run (its own view): the plant's run starts only then (the recorder is one
         # of the subscribers it waits for)
         rec = start("recorder", {"bag": str(bag), "wait_for_publishers": ["/controller/command", "/reference",
-                                                                          "/clock"]})
+                                                                          "/clock", "/plant/state"]})
         rec.wait_line("READY", startup_timeout)
         plant = start("plant", {"wait_for_subscribers": 3, "wait_for_command_publishers": 1,
                                 "wait_for_nodes": ["recorder", "controller", "reference"],
@@ -251,9 +251,10 @@ def launch(
             on_started(procs)  # the list grows: the controller and reference are appended next
         # each subscribes to /plant/state last, once its own links are matched (the recorder and the
         # controller read /reference; the recorder and the plant read /controller/command)
-        ref = start("reference", {"ready_subscribers": 2, "description_timeout": startup_timeout})
+        ref = start("reference", {"ready_subscribers": 2, "ready_state_publishers": 1,
+                                  "description_timeout": startup_timeout})
         ctl = start("controller", {"ready_command_subscribers": 2, "ready_reference_publishers": 1,
-                                   "description_timeout": startup_timeout})
+                                   "ready_state_publishers": 1, "description_timeout": startup_timeout})
         ref.wait_line("READY", startup_timeout, watch=[plant])
         ctl.wait_line("READY", startup_timeout, watch=[plant])
         print(f"RUNNING {scn.name} mode={mode} bag={bag}", file=sys.stderr, flush=True)

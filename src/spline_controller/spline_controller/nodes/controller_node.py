@@ -71,8 +71,13 @@ class ControllerNode(ReportingNode, runtime.Node):
                                               "has this many subscribers", read_only=True).value)
         need_ref = int(self.declare_parameter("ready_reference_publishers", 0,
                                               "... and /reference this many publishers", read_only=True).value)
+        need_state = int(self.declare_parameter(
+            "ready_state_publishers", 0, "... and this node has discovered this many /plant/state writers (so that "
+            "its new reader matches them at once)", read_only=True).value)
         self.ready = ReadyReporter(self, lambda: self.cmd_pub.get_subscription_count() >= need_cmd
-                                   and self.ref_sub.get_publisher_count() >= need_ref, self._subscribe_state)
+                                   and self.ref_sub.get_publisher_count() >= need_ref
+                                   and self.count_publishers(topics.PLANT_STATE.name) >= need_state,
+                                   self._subscribe_state)
         self._last_t = None
         self._last_u = None
         self._cpu0: float | None = None  # CPU time at the first state (run CPU without start-up)

@@ -45,7 +45,12 @@ class ReferenceNode(ReportingNode, runtime.Node):
         self.create_timer(1.0, self.publish_diagnostics)
         need = int(self.declare_parameter("ready_subscribers", 0, "subscribe to /plant/state and report READY once "
                                           "/reference has this many subscribers").value)
-        self.ready = ReadyReporter(self, lambda: self.pub.get_subscription_count() >= need, self._subscribe_state)
+        need_state = int(self.declare_parameter(
+            "ready_state_publishers", 0, "... and this node has discovered this many /plant/state writers (so that "
+            "its new reader matches them at once)", read_only=True).value)
+        self.ready = ReadyReporter(self, lambda: self.pub.get_subscription_count() >= need
+                                   and self.count_publishers(topics.PLANT_STATE.name) >= need_state,
+                                   self._subscribe_state)
 
     def _subscribe_state(self) -> None:
         """The last endpoint: a plant that waits for this node among its subscribers starts only

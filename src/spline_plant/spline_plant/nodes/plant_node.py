@@ -179,7 +179,7 @@ class PlantNode(runtime.Node):
             return
         if self.cfg.mode == "realtime":
             if self.stepper.k == 0 and not self.stepper.has_current_command() and (
-                    time.monotonic() - self._t_first < self.cfg.command_timeout):
+                    time.monotonic() - self._t_first < max(self.cfg.command_timeout, 1.0)):
                 return  # the fixed rate starts with the loop closed: u_0 is the controller's first answer
             self.step_and_publish()
             return

@@ -71,8 +71,14 @@ class RecorderNode(runtime.Node):
                 self._subscribe(spec)
         self.ready = ReadyReporter(self, lambda: True)
         if wait_for:
-            self.gate = ReadyReporter(self, lambda: all(self.subs[t].get_publisher_count() >= 1 for t in wait_for),
+            self.gate = ReadyReporter(self, lambda: all(self._writer_count(t) >= 1 for t in wait_for),
                                       lambda: self._subscribe(topics.PLANT_STATE), quiet=True)
+
+    def _writer_count(self, topic: str) -> int:
+        """Writers of ``topic`` matched by this node's reader, or (for /plant/state, not read yet)
+        discovered by this node, so that the reader created next matches them at once."""
+        sub = self.subs.get(topic)
+        return sub.get_publisher_count() if sub is not None else self.count_publishers(topic)
 
     def _subscribe(self, spec: topics.TopicSpec) -> None:
         # Same reliability/durability as the topic (so it matches), but a deep reader history:
