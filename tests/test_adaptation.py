@@ -40,6 +40,17 @@ def test_projection_keeps_every_estimate_in_its_box_for_adversarial_inputs(dims,
             th = a.theta
             assert np.all(th >= lo) and np.all(th <= hi)
             assert np.all(np.isfinite(th))
+        # e-modification and the dead zone compose with projection the same way
+        r = AdaptiveSpline(T, 0.0, gamma=gain, lower=lo, upper=hi, sigma=sigma, nu=2.0, d0=0.5,
+                           deadzone=("smooth", "switch")[int(uniform_gain)])
+        for _ in range(1000):
+            r(rng.uniform([-3, -1][:dims], [3, 3][:dims]))
+            big = float(rng.choice([1e6, -1e6, 1e300, -1e300, rng.normal() * 1e3, 0.3]))
+            r.adapt(0.001, big)
+            th = r.theta
+            th = a.theta
+            assert np.all(th >= lo) and np.all(th <= hi)
+            assert np.all(np.isfinite(th))
 
 
 def test_sigma_modification_lazy_update_equals_dense_euler_step():
@@ -162,10 +173,40 @@ def test_seed_sign_convention_makes_lyapunov_function_grow():
     assert V.max() > 2 * V[0]
 
 
+@pytest.mark.parametrize("uniform", [True, False])  # False: the dense O(size) fallback
+@pytest.mark.parametrize("d0,kind", [(0.0, "smooth"), (0.4, "smooth"), (0.4, "switch")])
+def test_emod_and_deadzone_lazy_update_equals_dense_euler_step(uniform, d0, kind):
+    """adapt() with sigma, nu and a dead zone: the O(nnz) lazy update equals the dense
+    ``theta_{k+1} = theta^0 + c_k (theta_k - theta^0) + dt Gamma phi_k w_k s_k`` over many steps."""
+    rng = np.random.default_rng(5)
+    B = UniformBSplineBasis(0, 1, 7)
+    theta0 = rng.normal(size=B.size)
+    gamma = 2.0 if uniform else rng.uniform(1.0, 3.0, B.size)
+    sigma, nu, dt = 0.2, 0.7, 0.01
+    a = AdaptiveSpline(B, theta0, gamma=gamma, sigma=sigma, nu=nu, d0=d0, deadzone=kind)
+    ref = theta0.copy()
+    frozen = 0
+    for _ in range(800):
+        x = float(rng.uniform(0, 1))
+        s = float(rng.normal())
+        a((x,))
+        a.adapt(dt, s)
+        phi = B(np.array([x]))[0]
+        if abs(s) <= d0:
+            frozen += 1
+            continue
+        w = 1.0 if (d0 == 0.0 or kind == "switch") else 1.0 - d0 / abs(s)
+        c = np.maximum(0.0, 1.0 - dt * gamma * (sigma + nu * w * abs(s)))
+        ref = theta0 + c * (ref - theta0) + dt * gamma * phi * w * s
+    np.testing.assert_allclose(a.theta, ref, rtol=1e-9, atol=1e-12)
+    assert (frozen > 100) == (d0 > 0)
+
+
 @pytest.mark.parametrize("kw,field", [
     (dict(gamma=0.0), "gamma"), (dict(gamma=math.nan), "gamma"), (dict(theta0=[1.0, 2.0]), "theta0"),
     (dict(lower=1.0, upper=0.0), "lower, upper"), (dict(theta0=3.0, upper=1.0), "theta0"),
-    (dict(sigma=-1.0), "sigma"),
+    (dict(sigma=-1.0), "sigma"), (dict(nu=-0.1), "nu"), (dict(nu=math.inf), "nu"), (dict(d0=-1.0), "d0"),
+    (dict(deadzone="hard"), "deadzone"),
 ])
 def test_adaptive_spline_rejects_bad_arguments_naming_them(kw, field):
     with pytest.raises(ValueError, match=f"^{field}:"):

@@ -28,6 +28,7 @@ from spline_controller.controllers.aircraft import (
     zoh_reference_model,
 )
 from spline_controller.design import design_lqr
+from spline_controller.references import ReferenceModel, SinusoidSum, SinusoidTerm
 from spline_plant.description import describe
 from spline_plant.engine import Signals
 from spline_plant.models.aircraft import AIRCRAFT_A, AIRCRAFT_B, AircraftLinear, AircraftLinearParams, SyntheticJet
@@ -217,17 +218,22 @@ def test_derived_laws_cancel_every_cross_term_of_the_lyapunov_function_and_print
 
 
 # ----------------------------------------------------------------------------- reference model
+def _reference_model(xm0, dt: float, amplitude: float = 3.7, order: int = 1) -> ReferenceModel:
+    """The sampled reference model (6.24) for ``r(t) = amplitude sin t`` on every channel."""
+    Phi, Gam = zoh_reference_model(AIRCRAFT_A, AIRCRAFT_B, DESIGN.K, dt)
+    return ReferenceModel(Phi, Gam, DESIGN.A_m, AIRCRAFT_B, xm0, SinusoidSum([SinusoidTerm(amplitude, 1.0)], order=0),
+                          np.ones(3), dt, order)
+
+
 def test_zoh_reference_model_is_exact_for_the_nominal_loop_and_close_to_continuous_6_24() -> None:
     plant = AircraftLinear()
     x0, xm0 = plant.seed_initial_states()
-    p = AircraftControlParams(A=plant.A, B=plant.B, K=DESIGN.K, P=DESIGN.P_633, x_m0=xm0, compensation="none")
+    p = AircraftControlParams(A=plant.A, B=plant.B, K=DESIGN.K, P=DESIGN.P_633, compensation="none")
     ctl = AircraftJetController(p)
-    from spline_controller.references import SinusoidSum, SinusoidTerm
-
-    ref = SinusoidSum([SinusoidTerm(3.7, 1.0)], order=0)
     dt = 1e-3
-    res = simulate(plant, ctl, ref, duration=10.0, dt=dt, x0=x0)
+    res = simulate(plant, ctl, _reference_model(xm0, dt), duration=10.0, dt=dt, x0=x0)
     E = state_tracking_error(res)
+    np.testing.assert_array_equal(E, res.e)  # the generic tracking error is the state error
     Phi, _ = zoh_reference_model(plant.A, plant.B, DESIGN.K, dt)
     pred = np.empty_like(E)
     e = x0 - xm0
@@ -236,7 +242,8 @@ def test_zoh_reference_model_is_exact_for_the_nominal_loop_and_close_to_continuo
         e = Phi @ e
     np.testing.assert_allclose(E, pred, rtol=0, atol=1e-12)  # e[k+1] = Phi e[k] (RK4 vs expm)
     # (6.24) in continuous time with r held over each period (scipy, independent route)
-    Xm = np.column_stack([res.extras[f"x_m_{n}"] for n in ac.STATE_NAMES])
+    Xm = res.yd
+    np.testing.assert_array_equal(Xm, np.column_stack([res.extras[f"x_m_{n}"] for n in ac.STATE_NAMES]))
     x = xm0.copy()
     Am, B = DESIGN.A_m, plant.B
     for k in range(2000):
@@ -245,25 +252,63 @@ def test_zoh_reference_model_is_exact_for_the_nominal_loop_and_close_to_continuo
         x = solve_ivp(lambda t, z: Am @ z + B @ rk, (0, dt), x, rtol=1e-12, atol=1e-14).y[:, -1]
 
 
-def test_reference_model_catches_up_over_a_sample_held_for_nonfinite_state() -> None:
+def test_reference_model_equals_the_controllers_former_internal_integration() -> None:
+    """x_m[k+1] = Phi x_m[k] + Gamma r_vec[k] from x_m0 at t = 0 (the recursion the controller ran
+    itself before the reference model became the reference), in numpy; and order 1's second
+    column is xdot_m = A_m x_m + B r_vec, from which B^+ recovers r_vec."""
+    _, xm0 = AircraftLinear().seed_initial_states()
+    dt, n = 1e-3, 3000
+    ref = _reference_model(xm0, dt)
+    Phi, Gam = zoh_reference_model(AIRCRAFT_A, AIRCRAFT_B, DESIGN.K, dt)
+    t = np.arange(n) * dt
+    R = ref.evaluate_many(t)
+    assert R.shape == (n, 5, 2) and ref.n_outputs == 5 and ref.tracked == (True,) * 5
+    x = xm0.copy()
+    for k in range(n):
+        rk = 3.7 * math.sin(k * dt) * np.ones(3)
+        np.testing.assert_allclose(R[k, :, 0], x, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(R[k, :, 1], DESIGN.A_m @ x + AIRCRAFT_B @ rk, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(np.linalg.pinv(AIRCRAFT_B) @ (R[k, :, 1] - DESIGN.A_m @ R[k, :, 0]), rk,
+                                   rtol=0, atol=1e-11)
+        x = Phi @ x + Gam @ rk
+    # a stateful reference evaluated in any order gives the same numbers (checkpoints, no drift)
+    fresh = _reference_model(xm0, dt)
+    for k in (2999, 5, 1500, 1024, 1023, 0, 2047):
+        np.testing.assert_array_equal(fresh.evaluate(k * dt), R[k])
+    np.testing.assert_array_equal(_reference_model(xm0, dt, order=0).evaluate(7 * dt)[:, 0], R[7, :, 0])
+
+
+@pytest.mark.parametrize("t", [0.5e-3, -1e-3, math.nan, math.inf, 1.0000001])
+def test_reference_model_rejects_times_off_the_sample_grid(t: float) -> None:
+    ref = _reference_model(np.zeros(5), 1e-3)
+    with pytest.raises(ValueError, match="t: .* not a sample time"):
+        ref.evaluate(t)
+
+
+def test_controller_keeps_no_reference_state_and_reads_x_m_from_the_reference() -> None:
+    """A rejected sample (non-finite state) holds the command and changes nothing else: the next
+    sample uses the reference rows it is given, so nothing has to be caught up."""
     plant = AircraftLinear()
     _, xm0 = plant.seed_initial_states()
-    p = AircraftControlParams(A=plant.A, B=plant.B, K=DESIGN.K, P=DESIGN.P_633, x_m0=xm0, compensation="none")
+    p = AircraftControlParams(A=plant.A, B=plant.B, K=DESIGN.K, P=DESIGN.P_633, compensation="none")
     ctl = AircraftJetController(p)
     ctl.reset()
     dt = 0.01
-    Phi, Gam = zoh_reference_model(plant.A, plant.B, DESIGN.K, dt)
-    r = [np.array([[1.0]]), np.array([[2.0]]), np.array([[3.0]]), np.array([[4.0]])]
-    x = np.zeros(5)
-    u0 = ctl.update(0.0, dt, x, r[0])
-    ctl.update(dt, dt, x, r[1])
-    held = ctl.update(2 * dt, dt, np.full(5, np.nan), r[2])  # "no data": command held
+    ref = _reference_model(xm0, dt)
+    x = np.full(5, 0.01)
+    u0 = ctl.update(0.0, dt, x, ref.evaluate(0.0))
+    ctl.update(dt, dt, x, ref.evaluate(dt))
+    held = ctl.update(2 * dt, dt, np.full(5, np.nan), ref.evaluate(2 * dt))  # "no data": command held
     np.testing.assert_array_equal(held, ctl._u)
     assert ctl.diagnostics()["rejected_inputs"] == 1 and np.all(np.isfinite(u0))
-    ctl.update(3 * dt, dt, x, r[3])
-    g = np.ones(3)
-    xm = Phi @ (Phi @ (Phi @ xm0 + Gam @ (1.0 * g)) + Gam @ (2.0 * g)) + Gam @ (2.0 * g)  # r held at 2
-    np.testing.assert_allclose(ctl.x_m, xm, rtol=0, atol=1e-14)
+    u3 = ctl.update(3 * dt, dt, x, ref.evaluate(3 * dt))
+    np.testing.assert_array_equal(ctl.x_m, ref.evaluate(3 * dt)[:, 0])
+    r3 = 3.7 * math.sin(3 * dt) * np.ones(3)
+    np.testing.assert_allclose(u3, r3 - DESIGN.K @ x, rtol=1e-12, atol=1e-13)  # (6.49): u = -K x + r_vec
+    log = ctl.log()
+    np.testing.assert_allclose([log[f"r_vec_{n}"] for n in ac.INPUT_NAMES], r3, rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="r: expected the reference model"):
+        ctl.compute(4 * dt, dt, x, np.zeros((1, 2)))  # a scalar command is not a reference model
 
 
 # ----------------------------------------------------------------------------- never NaN / inf
@@ -302,7 +347,7 @@ def test_jet_command_is_finite_and_in_the_drive_range_over_the_whole_alpha_u_swe
 def test_controller_command_is_never_nan_or_inf_for_any_state(compensation: str) -> None:
     plant = AircraftLinear(AircraftLinearParams(jet_channels=(0, 1, 2), jet_u_trim=8.0))
     _, xm0 = plant.seed_initial_states()
-    p = AircraftControlParams(A=plant.A, B=plant.B, K=DESIGN.K, P=DESIGN.P_633, x_m0=xm0, jet_channels=(0, 1, 2),
+    p = AircraftControlParams(A=plant.A, B=plant.B, K=DESIGN.K, P=DESIGN.P_633, jet_channels=(0, 1, 2),
                               compensation=compensation, error_scale=ac.DEG_PER_RAD, u_trim=8.0)  # type: ignore[arg-type]
     comps = {i: JetInverseCompensator(ENV) for i in range(3)} if compensation == "adaptive" else None
     ctl = AircraftJetController(p, comps, exact_inverse=JET.inverse_scalar if compensation == "exact" else None)
@@ -311,7 +356,7 @@ def test_controller_command_is_never_nan_or_inf_for_any_state(compensation: str)
     t = 0.0
     for k in range(400):
         x = rng.choice(np.array(BAD), 5) if k % 2 else rng.normal(0, 10.0 ** rng.uniform(-3, 3), 5)
-        r = np.array([[rng.choice(np.array(BAD)) if k % 5 == 0 else rng.normal(0, 5)]])
+        r = np.column_stack([xm0, rng.normal(0, 0.1, 5)]) + (rng.choice(np.array(BAD), (5, 2)) if k % 5 == 0 else 0.0)
         u = ctl.update(t, 1e-3, x, r)
         assert u.shape == (3,) and np.all(np.isfinite(u)), (x, r, u)
         if compensation != "none" and np.all(np.isfinite(x)) and np.all(np.isfinite(r)):
@@ -369,7 +414,16 @@ def test_aircraft_metrics_of_a_hand_built_result() -> None:
     (lambda d: d["controller"]["params"]["spline"].__setitem__("n_v", 0), "controller.params.spline.n_v"),
     (lambda d: d["controller"]["params"]["spline"].__setitem__("theta0_s", 99), "controller.params.spline.theta0_s"),
     (lambda d: d["controller"]["params"]["spline"].__setitem__("beta0", [1, 2]), "controller.params.spline.beta0"),
-    (lambda d: d["controller"]["params"].__setitem__("x_m0", [1, 2, 3]), "controller.params.x_m0"),
+    (lambda d: d["reference"].__setitem__("x_m0", [1, 2, 3]), "reference.x_m0"),
+    (lambda d: d["reference"].__setitem__("gains", [1, 2]), "reference.gains"),
+    (lambda d: d["reference"].__setitem__("order", 2), "reference.order"),
+    (lambda d: d["reference"].__setitem__("order", 0), "reference.order"),  # the controller needs xdot_m
+    (lambda d: d["reference"].pop("command"), "reference.command"),
+    (lambda d: d["reference"]["command"].__setitem__("tracked", False), "reference.command.tracked"),
+    (lambda d: d["reference"].__setitem__("outputs", []), "reference.outputs"),
+    (lambda d: d["controller"]["params"].__setitem__("x_m0", "seed"), "controller.params.x_m0"),  # moved
+    (lambda d: d.__setitem__("reference", {"type": "sinusoids", "order": 1,
+                                           "outputs": [{"terms": []}] * 5}), "reference.type"),
     (lambda d: d["plant"]["params"].__setitem__("jet_u_trim", "x"), "plant"),
 ])
 def test_malformed_aircraft_scenario_fails_naming_the_field(mutate, field) -> None:
@@ -390,10 +444,16 @@ def test_builder_reads_the_plant_and_logs_the_reference_model() -> None:
     assert ctl.jet_channels == (0, 1, 2) and sorted(ctl.compensators) == [0, 1, 2]
     assert ctl.params.u_trim == plant.params.jet_u_trim == 8.0
     assert ctl.params.error_scale == pytest.approx(180 / math.pi)
-    np.testing.assert_allclose(ctl.params.x_m0, plant.seed_initial_states()[1])
+    ref = scn.build_reference(describe(plant))
+    np.testing.assert_allclose(ref.x_m0, plant.seed_initial_states()[1])
     np.testing.assert_allclose(ctl.params.P @ DESIGN.A_m + DESIGN.A_m.T @ ctl.params.P, -np.eye(5), atol=1e-12)
+    # one K for both: the reference model is the ZOH-matched loop of the controller's own gain
+    Phi, Gam = zoh_reference_model(ctl.params.A, ctl.params.B, ctl.params.K, scn.dt)
+    np.testing.assert_array_equal(ref.Phi, Phi)
+    np.testing.assert_array_equal(ref.Gamma, Gam)
+    np.testing.assert_allclose(ref.A_m, ctl.params.A - ctl.params.B @ ctl.params.K, rtol=0, atol=0)
     ctl.reset()
-    ctl.update(0.0, 1e-3, plant.default_x0(), np.array([[0.0]]))
+    ctl.update(0.0, 1e-3, plant.default_x0(), ref.evaluate(0.0))
     log = ctl.log()
     for key in ["x_m_alpha", "e_norm", "u_d_delta_e", "v_eta_delta_r", "u_hat_delta_a", "sat_delta_e", "bound_delta_e"]:
         assert key in log and math.isfinite(log[key])
@@ -533,3 +593,23 @@ def test_without_a_trim_deflection_even_the_exact_inverse_cannot_track() -> None
     _, ex8, _ = _run("aircraft_nl_one_exact", T, S)
     assert ex0["rms_state_error_settled"] > 5.0 * ex8["rms_state_error_settled"]
     assert ex0["rms_state_error_settled"] > 5.0 * nom["rms_state_error_settled"]
+
+
+def test_the_reference_model_is_built_from_the_plant_description_and_dt_only() -> None:
+    from spline_controller.builders import build_reference
+    from spline_controller.config import ReferenceConfig
+
+    scn = load_scenario("aircraft_nl_one_comp")
+    cfg = ReferenceConfig.parse(scn.doc.section("reference"))
+    with pytest.raises(ScenarioError) as ei:
+        build_reference(cfg)  # no description, no dt: cannot design K
+    assert ei.value.field == "reference.type"
+    with pytest.raises(ScenarioError) as ei:
+        build_reference(cfg, describe(AircraftLinear()), 0.0)
+    assert ei.value.field == "timing.dt"
+    slosh = load_scenario("slosh_siso_sin")
+    with pytest.raises(ScenarioError) as ei:
+        build_reference(cfg, slosh.plant_description, 1e-3)  # not the aircraft
+    assert ei.value.field == "reference.type"
+    ref = build_reference(cfg, describe(scn.build_plant()), scn.dt)
+    np.testing.assert_array_equal(ref.evaluate(0.25)[:, 0], scn.build_reference().evaluate(0.25)[:, 0])

@@ -210,7 +210,11 @@ def test_linear_plant_signals_and_rhs_equal_f_plus_g_u() -> None:
         x, u = rng.standard_normal(5), rng.standard_normal(3)
         np.testing.assert_allclose(p.rhs(0.0, x, u), p.f(0.0, x) + p.g(0.0, x) @ u, atol=1e-15)
         np.testing.assert_allclose(p.rhs(0.0, x, u), A_SEED @ x + B_SEED @ u, atol=1e-15)
-    np.testing.assert_allclose(p.output(np.arange(5.0)), [0.0])
+    # the outputs are the tracked states themselves (x -> x_m), with the states' names and units
+    assert p.outputs.names == p.states.names and p.outputs.units == p.states.units
+    np.testing.assert_array_equal(p.output(np.arange(5.0)), np.arange(5.0))
+    assert AircraftLinear(AircraftLinearParams(alpha_state_unit="deg")).outputs.units == ("deg", "deg/s", "deg", "deg/s",
+                                                                                        "deg/s")
 
 
 def test_jet_plant_applies_f_of_v_and_alpha_deg_on_jet_channels_only() -> None:
@@ -299,10 +303,10 @@ class _LQR:
 
 class _Zero:
     order = 0
-    n_outputs = 1
+    n_outputs = 5
 
     def evaluate(self, t: float) -> np.ndarray:
-        return np.zeros((1, 1))
+        return np.zeros((5, 1))
 
 
 def test_lqr_closed_loop_through_engine_matches_exact_zoh_discretisation(design) -> None:  # type: ignore[no-untyped-def]

@@ -177,6 +177,10 @@ ROSDEP_KEYS = {
     "mcap_ros2": "mcap-ros2-support",
     "rosbags": "python3-rosbags-pip",
     "numba": "python3-numba",
+    # optional (imported under an ImportError guard): bag chunk decompression, Dask sweeps
+    "zstandard": "python3-zstandard",
+    "lz4": "python3-lz4",
+    "distributed": "python3-distributed",
     "rclpy": "rclpy",
     "builtin_interfaces": "builtin_interfaces",
     "diagnostic_msgs": "diagnostic_msgs",

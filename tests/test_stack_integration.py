@@ -318,8 +318,9 @@ def test_plant_applies_safe_command_when_controller_dies_and_resumes_with_a_new_
     k_cmd = round(max(c for c in cmds if c < t_enter) / dt)
     assert abs((k_enter - 1 - k_cmd) - round(20.0 / rate / dt)) <= 2, (k_cmd, k_enter)
     # ... then applied the safe command at every step until the new controller answered: between
-    # its first and last ERROR status every step was a safe step ...
-    assert v_last["safe_steps"] - v_enter["safe_steps"] == k_last - k_enter > 100
+    # its first and last ERROR status every step was a safe step (a restart of the controller
+    # process, imports and discovery, takes well over 0.2 s = 20 periods) ...
+    assert v_last["safe_steps"] - v_enter["safe_steps"] == k_last - k_enter > 20
     assert safe_back >= v_last["safe_steps"]
     # ... and the safe command is u = 0 exactly: x_{k+1} = RK4(x_k, 0) (the step into t_enter was safe)
     from spline_plant.models import make_model

@@ -5,7 +5,7 @@ usage: tools/metrics_table.py [PREFIX ...]   e.g. intro adaptive_fg
 """
 import sys
 
-from spline_plant.scenario import list_scenarios, load_scenario
+from spline_stack.scenario import list_scenarios, load_scenario
 from spline_stack.simulate import run_scenario, scenario_metrics
 
 

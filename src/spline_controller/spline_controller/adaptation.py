@@ -12,8 +12,13 @@ Euler step of the continuous law over ``dt`` and then projects onto the box
 estimates stay in their box for any input sequence (projection is the last operation).
 
 Cost: every update touches only the ``nnz`` nonzero regressor entries, including
-sigma-modification, whose leakage is kept as a lazy common scale factor (see
+sigma- and e-modification, whose leakage is kept as a lazy common scale factor (see
 :meth:`AdaptiveSpline.adapt_sigma`).
+
+Robust laws (for bounded noise and disturbances, ``docs/adaptive_laws.md``): sigma-modification
+(:meth:`AdaptiveSpline.adapt_sigma`), e-modification (:meth:`AdaptiveSpline.adapt_emod`), a
+dead zone, and box projection. :meth:`AdaptiveSpline.adapt` applies the combination its gains
+configure; with ``sigma = nu = d0 = 0`` it is exactly :meth:`AdaptiveSpline.adapt_gradient`.
 """
 from __future__ import annotations
 
@@ -27,7 +32,24 @@ from .bspline import TensorBSplineBasis, UniformBSplineBasis
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["AdaptiveSpline", "AdaptiveBound", "as_tensor_basis"]
+__all__ = ["AdaptiveSpline", "AdaptiveBound", "as_tensor_basis", "deadzone_weight", "DEADZONE_KINDS"]
+
+DEADZONE_KINDS = ("smooth", "switch")
+
+
+def deadzone_weight(s: float, d0: float, kind: str = "smooth") -> float:
+    """The dead-zone factor ``w`` that multiplies the adaptation at error ``s``.
+
+    ``"switch"``: ``w = 1`` if ``|s| > d0`` else ``0`` (adaptation off inside the zone).
+    ``"smooth"``: ``w = max(0, 1 - d0 / |s|)``, so ``w s = sign(s) max(|s| - d0, 0)``, the
+    continuous dead-zone function. ``d0 = 0`` gives ``w = 1`` for both.
+    """
+    if d0 == 0.0:
+        return 1.0
+    a = abs(s)
+    if a <= d0:
+        return 0.0
+    return 1.0 if kind == "switch" else 1.0 - d0 / a
 
 
 def as_tensor_basis(basis: UniformBSplineBasis | TensorBSplineBasis) -> TensorBSplineBasis:
@@ -70,9 +92,15 @@ class AdaptiveSpline:
     lower, upper : float or ndarray, optional
         Projection box. Default: unbounded. ``theta0`` must lie inside it.
     sigma : float, default 0
-        Leakage for :meth:`adapt_sigma`.
+        Leakage for :meth:`adapt_sigma` (and :meth:`adapt`).
     anchor : float or ndarray, optional
-        ``theta^0`` of sigma-modification; default ``theta0``. Must lie inside the box.
+        ``theta^0`` of sigma- and e-modification; default ``theta0``. Must lie inside the box.
+    nu : float, default 0
+        e-modification gain of :meth:`adapt_emod` (and :meth:`adapt`), ``>= 0``.
+    d0 : float, default 0
+        Dead-zone size of :meth:`adapt` (no adaptation while ``|s| <= d0``), ``>= 0``.
+    deadzone : {"smooth", "switch"}, default "smooth"
+        Dead-zone variant (:func:`deadzone_weight`).
 
     Notes
     -----
@@ -90,6 +118,9 @@ class AdaptiveSpline:
         upper: ArrayLike | float = math.inf,
         sigma: float = 0.0,
         anchor: ArrayLike | float | None = None,
+        nu: float = 0.0,
+        d0: float = 0.0,
+        deadzone: str = "smooth",
     ) -> None:
         self.basis = as_tensor_basis(basis)
         n = self.basis.size
@@ -107,6 +138,11 @@ class AdaptiveSpline:
         if np.any(self._theta0 < self.lower) or np.any(self._theta0 > self.upper):
             raise ValueError("theta0: initial estimate lies outside the projection box")
         self.sigma = _nonneg_gain("sigma", "leakage", sigma)
+        self.nu = _nonneg_gain("nu", "e-modification gain", nu)
+        self.d0 = _nonneg_gain("d0", "dead-zone size", d0)
+        if deadzone not in DEADZONE_KINDS:
+            raise ValueError(f"deadzone: must be one of {list(DEADZONE_KINDS)}, got {deadzone!r}")
+        self.deadzone = deadzone
         self.anchor = self._theta0.copy() if anchor is None else _vector("anchor", anchor, n)
         if np.any(self.anchor < self.lower) or np.any(self.anchor > self.upper):
             raise ValueError("anchor: sigma-modification anchor lies outside the projection box")
@@ -121,11 +157,11 @@ class AdaptiveSpline:
         self.reset()
 
     # -- state -------------------------------------------------------------------------------
-    # Without leakage w is theta itself. With sigma-modification (lazy leakage)
+    # Without leakage w is theta itself. With sigma- or e-modification (lazy leakage)
     # theta = anchor + scale * w.
     def reset(self) -> None:
         """Back to ``theta0``."""
-        self._leaky = self.sigma > 0.0
+        self._leaky = self.sigma > 0.0 or self.nu > 0.0
         self._w = self._theta0 - self.anchor if self._leaky else self._theta0.copy()
         self._scale = 1.0
         # 1-D without leakage: theta as a Python list (k-term loops beat numpy calls on 4 floats)
@@ -154,6 +190,12 @@ class AdaptiveSpline:
         self._scale = 1.0
         if self._list:
             self._wl = v.tolist()
+
+    def max_abs(self) -> float:
+        """``max_j |theta_hat_j|`` (equal to ``np.max(np.abs(self.theta))``, cheaper)."""
+        if self._list:
+            return max(map(abs, self._wl))
+        return float(np.max(np.abs(self.theta)))
 
     # -- live gains --------------------------------------------------------------------------
     @property
@@ -194,7 +236,7 @@ class AdaptiveSpline:
         v = _nonneg_gain("sigma", "leakage", sigma)
         if v == self.sigma:
             return
-        leaky = v > 0.0
+        leaky = v > 0.0 or self.nu > 0.0
         if leaky != self._leaky:
             theta = self.theta
             self.sigma = v
@@ -317,8 +359,8 @@ class AdaptiveSpline:
         """sigma-modification (5.89)-(5.100):
         ``theta_hat_dot = Gamma (phi signal - sigma (theta_hat - theta^0))``.
 
-        Exact explicit-Euler step ``theta_{k+1} = theta^0 + (1 - dt gamma sigma)(theta_k -
-        theta^0) + dt Gamma phi signal``, kept O(nnz) by storing ``theta - theta^0`` as a scalar
+        Exact explicit-Euler step ``theta_{k+1} = Proj(theta^0 + (1 - dt gamma sigma)(theta_k -
+        theta^0) + dt Gamma phi signal)``, kept O(nnz) by storing ``theta - theta^0`` as a scalar
         scale times a vector (needs a uniform ``gamma`` for the leakage; a non-uniform one falls
         back to the dense O(size) update).
         """
@@ -328,19 +370,90 @@ class AdaptiveSpline:
             return
         if self._frozen:
             return
+        self._leak_step(idx, phi, dt, signal, self.sigma, clamp=False)
+
+    def adapt_emod(self, dt: float, signal: float, error: float | None = None) -> None:
+        """e-modification (Narendra and Annaswamy):
+        ``theta_hat_dot = Gamma (phi signal - nu |s| (theta_hat - theta^0))``, ``s = error``
+        (default ``signal``), plus the sigma leakage if ``sigma > 0``.
+
+        Explicit-Euler step with the leakage rate ``rho_k = sigma + nu |s_k|``::
+
+            theta_{k+1} = Proj(theta^0 + c_k (theta_k - theta^0) + dt Gamma phi_k signal_k),
+            c_k = max(0, 1 - dt gamma rho_k)
+
+        The clamp at 0 matters only for a transient with ``dt gamma nu |s_k| > 1``: the leaked
+        part then goes to ``theta^0`` instead of past it (the exact solution of the leakage ODE,
+        ``exp(-gamma rho dt)``, is never negative). The sigma part alone must keep
+        ``dt gamma sigma < 1`` (as in :meth:`adapt_sigma`). O(nnz) like :meth:`adapt_sigma`.
+        """
+        s = signal if error is None else error
+        if self.nu == 0.0:
+            self.adapt_sigma(dt, signal)
+            return
+        idx, phi = self.regressor()
+        if self._frozen:
+            return
+        if self._g0 and dt * self._g0 * self.sigma >= 1.0:
+            raise ValueError("dt * gamma * sigma >= 1: the leakage step is unstable; lower dt")
+        self._leak_step(idx, phi, dt, signal, self.sigma + self.nu * abs(s), clamp=True)
+
+    def adapt(self, dt: float, signal: float, error: float | None = None) -> None:
+        """The law the gains configure: dead zone (``d0``), then e-modification (``nu``),
+        sigma-modification (``sigma``) or the plain gradient, then projection.
+
+        ``s = error`` (default ``signal``) is the tracking error the dead zone and the
+        e-modification look at; ``signal`` is the gradient's factor (``s`` for an ``f``
+        estimate, ``s u`` for a ``g`` estimate). With the dead-zone factor
+        ``w_k = deadzone_weight(s_k, d0, deadzone)``::
+
+            w_k = 0:  theta_{k+1} = theta_k              (the whole law stops in the zone)
+            w_k > 0:  theta_{k+1} = Proj(theta^0 + c_k (theta_k - theta^0) + dt Gamma phi_k w_k signal_k),
+                      c_k = max(0, 1 - dt gamma (sigma + nu w_k |s_k|))
+
+        With ``d0 = 0`` (``w_k = 1``) and ``nu = 0`` this is :meth:`adapt_sigma`, with also
+        ``sigma = 0`` :meth:`adapt_gradient`, bit for bit. ``"switch"`` has ``w_k = 1`` outside
+        the zone; ``"smooth"`` has ``w_k s_k = sign(s_k)(|s_k| - d0)``.
+        """
+        s = signal if error is None else error
+        if self.d0 > 0.0:
+            w = deadzone_weight(s, self.d0, self.deadzone)
+            if w == 0.0:
+                self.regressor()  # same contract as the other laws: evaluate first
+                return
+            if w != 1.0:
+                signal, s = w * signal, w * s
+        if self.nu > 0.0:
+            self.adapt_emod(dt, signal, s)
+        elif self.sigma > 0.0:
+            self.adapt_sigma(dt, signal)
+        else:
+            self.adapt_gradient(dt, signal)
+
+    def _leak_step(self, idx: NDArray[np.intp] | slice, phi: FloatArray, dt: float, signal: float,
+                   rate: float, *, clamp: bool) -> None:
+        """``theta <- Proj(theta^0 + (1 - dt gamma rate)(theta - theta^0) + dt Gamma phi signal)``
+        (leaky representation; ``clamp``: the factor is floored at 0, else it must be > 0)."""
         if self._g0:
-            decay = 1.0 - dt * self._g0 * self.sigma
+            decay = 1.0 - dt * self._g0 * rate
             if decay <= 0.0:
-                raise ValueError("dt * gamma * sigma >= 1: the leakage step is unstable; lower dt")
-            self._scale *= decay
-            if self._scale < 1e-150:
-                self._w *= self._scale
+                if not clamp:
+                    raise ValueError("dt * gamma * sigma >= 1: the leakage step is unstable; lower dt")
+                self._w[:] = 0.0  # the leaked part is gone: theta = theta^0
                 self._scale = 1.0
+            else:
+                self._scale *= decay
+                if self._scale < 1e-150:
+                    self._w *= self._scale
+                    self._scale = 1.0
             # Leaked entries move towards the anchor, which lies in the box: they stay inside.
             self._step(idx, dt * signal, phi)
         else:
             theta = self.theta
-            theta += -dt * self.gamma * self.sigma * (theta - self.anchor)
+            factor = -dt * self.gamma * rate
+            if clamp:
+                factor = np.maximum(factor, -1.0)
+            theta += factor * (theta - self.anchor)
             theta[idx] += (dt * signal) * self.gamma[idx] * phi
             self._w = np.clip(theta, self.lower, self.upper) - self.anchor
             self._scale = 1.0  # (leaky representation: w = theta - anchor)

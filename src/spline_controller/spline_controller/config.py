@@ -66,6 +66,8 @@ class ControllerConfig:
 
 @dataclasses.dataclass(frozen=True)
 class BuildContext:
-    """What a controller builder may know of the rest of the scenario: the reference's order."""
+    """What a controller builder may know of the rest of the scenario: the reference's order and
+    type (``""``: not known, e.g. a controller built on its own)."""
 
     reference_order: int = 2
+    reference_type: str = ""

@@ -12,7 +12,6 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from scipy.optimize import brentq
 
 from spline_msgs_py.description import PlantDescription
 from .errors import ControllerConfigError, NominalModelError
@@ -86,5 +85,7 @@ class NominalJet:
             return self.v_min, flags | (U_BELOW if u_d < lo else 0) | (0 if math.isfinite(u_d) else NONFINITE)
         if u_d >= hi:
             return self.v_max, flags | (U_ABOVE if u_d > hi else 0) | (0 if math.isfinite(u_d) else NONFINITE)
+        from scipy.optimize import brentq  # noqa: PLC0415 - deferred: only the exact inverse needs it
+
         v = brentq(lambda vv: self.f(vv, alpha) - u_d, self.v_min, self.v_max, xtol=1e-14, rtol=1e-15)
         return float(v), flags

@@ -13,6 +13,12 @@ The plant publishes ``x_k``; the controller answers with a command tagged ``t_k`
 In realtime mode the node advances on a fixed-rate timer, so a command has one period to arrive.
 In lockstep mode it advances as soon as the command for ``t_k`` arrives, which reproduces the
 in-process closed loop (:func:`spline_stack.closed_loop.simulate`) exactly.
+
+With :class:`~.noise.Perturbations`, the published sample is the measured state
+``x_k + n_k`` (:meth:`PlantStepper.measured`), and the held command is integrated as
+``u + d_k``; the true state :attr:`PlantStepper.x` evolves without the measurement noise. The
+noise at sample ``k`` depends only on its seed and ``k``, so lockstep runs still equal the
+in-process loop.
 """
 from __future__ import annotations
 
@@ -24,6 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .engine import ControlAffinePlant
+from .noise import Perturbations
 
 FloatArray = NDArray[np.float64]
 
@@ -102,8 +109,10 @@ class StepperConfig:
 class PlantStepper:
     """Holds ``x_k``, the latest command and the counters of one plant run."""
 
-    def __init__(self, plant: ControlAffinePlant, x0: ArrayLike, config: StepperConfig) -> None:
+    def __init__(self, plant: ControlAffinePlant, x0: ArrayLike, config: StepperConfig,
+                 perturbations: Perturbations | None = None) -> None:
         self.plant = plant
+        self.perturbations = perturbations if perturbations is not None and perturbations.active else None
         self.cfg = config
         self.x = np.asarray(x0, dtype=float).copy()
         if self.x.shape != (plant.n_states,):
@@ -128,7 +137,16 @@ class PlantStepper:
         return self.k >= self.cfg.n_steps
 
     def output(self) -> FloatArray:
+        """True output ``h(x_k)``."""
         return self.plant.output(self.x)
+
+    def measured(self) -> tuple[FloatArray, FloatArray]:
+        """What the controller sees at ``t_k``: ``(x_k + n_k, h(x_k + n_k))``; without
+        measurement noise the true ``(x_k, h(x_k))``."""
+        if self.perturbations is None or self.perturbations.state is None:
+            return self.x, self.plant.output(self.x)
+        xm = self.perturbations.measure(self.k, self.x)
+        return xm, self.plant.output(xm)
 
     def command(self, t_cmd: float, u: FloatArray) -> bool:
         """Offer a command tagged ``t_cmd``. Accepted if it is not older than the latest one and
@@ -165,7 +183,8 @@ class PlantStepper:
             self.counters["safe_steps"] += 1
             self.counters["deadline_misses"] += 1
         h = self.cfg.dt / self.cfg.substeps
-        self.x = self.plant.step(self.t, self.x, u, h, self.cfg.substeps)
+        ua = u if self.perturbations is None else self.perturbations.disturb(self.k, u)
+        self.x = self.plant.step(self.t, self.x, ua, h, self.cfg.substeps)
         self.k += 1
         self.counters["steps"] += 1
         self.last_status = status

@@ -1,6 +1,8 @@
 """Metrics and plot signals of a closed-loop run of the aircraft jet controller (Chapter 6).
 
-Reads a run's ``x``, ``u`` and the controller's logged extras (``x_m_<state>``, ``u_d_<input>``,
+Reads a run's ``x``, ``u``, its tracking error ``e = x - x_m`` (the plant's outputs are the
+states and the reference is the reference model's state) and the controller's logged extras
+(``x_m_<state>`` where ``e`` is not the state error, ``u_d_<input>``,
 ``v_eta_<input>``, ``sat_<input>``, see
 :meth:`spline_controller.controllers.aircraft.AircraftJetController.log`).
 """
@@ -19,7 +21,15 @@ __all__ = ["state_tracking_error", "aircraft_metrics", "applied_deflections", "a
 
 
 def state_tracking_error(result: Any) -> FloatArray:
-    """``x - x_m`` per sample, shape (N, 5), from a run's ``x`` and logged ``x_m_*`` extras."""
+    """``x - x_m`` per sample, shape (N, 5).
+
+    The run's own tracking error ``e = y - y_d`` when its outputs are the five states (the
+    ``aircraft_linear`` plant, whose reference is the reference model: ``y = x``, ``y_d = x_m``);
+    otherwise from ``x`` and the controller's logged ``x_m_*`` extras.
+    """
+    outputs = getattr(result, "outputs", None)
+    if outputs is not None and tuple(outputs.names) == STATE_NAMES and getattr(result, "e", None) is not None:
+        return np.array(result.e, dtype=float).reshape(len(result.t), 5)
     ex = result.extras
     try:
         xm = np.column_stack([np.asarray(ex[f"x_m_{n}"], dtype=float) for n in STATE_NAMES])

@@ -1,8 +1,9 @@
 """Offline analysis of a recording: the same ``metrics.json`` and plots as ``simulate``.
 
 Everything comes from the bag itself: element names and units from each message's layout label,
-the scenario (settle time, dt) from the bag's run metadata, and the counters from the last
-diagnostics message of each node.
+the scenario (settle time, dt, which outputs are tracked) from the bag's run metadata, and the
+counters from the last diagnostics message of each node. ``y`` comes from ``/plant/state``,
+``y_d`` from the value rows of ``/reference`` (for the aircraft: ``x`` and ``x_m``).
 """
 from __future__ import annotations
 
@@ -20,7 +21,7 @@ from spline_msgs_py.diagnostics import LEVEL_NAMES, decode_statuses
 from spline_msgs_py.msg import deserialize
 
 from . import plots
-from .metrics import tracking_metrics
+from .metrics import parameter_metrics, tracking_metrics
 
 __all__ = ["Recording", "load_recording", "analyze"]
 
@@ -53,19 +54,36 @@ class Recording:
 
 
 def _signal(directory: Path, topic: str) -> Signal | None:
+    """The topic's samples; :class:`~spline_msgs_py.bag.BagSchemaError` (one line naming the bag
+    and the topic) when its messages do not decode or carry no signal layout of the stack."""
+    from spline_msgs_py.bag import BagSchemaError
+
     rows, times, label = [], [], None
     for m in read_messages(directory, [topic]):
-        msg = deserialize(m.data, m.type_name)
+        try:
+            msg = deserialize(m.data, m.type_name)
+        except Exception as exc:  # noqa: BLE001 - each backend raises its own type on bad bytes
+            raise BagSchemaError(f"{directory}: a message on {topic} does not decode as {m.type_name} "
+                                 f"({type(exc).__name__})") from None
         lab = msg.layout.dim[0].label if msg.layout.dim else ""
         if label is None:
             label = lab
-        if lab != label:
+        if lab != label or (rows and len(msg.data) != len(rows[0])):
             continue  # a foreign or malformed message: analysis keeps the run's own layout
         rows.append(list(msg.data))
         times.append(m.log_time_ns)
     if label is None:
         return None
-    layout = SignalLayout.parse(label)
+    from spline_msgs_py.convert import MessageRejected
+
+    try:
+        layout = SignalLayout.parse(label)
+    except (ValueError, MessageRejected) as exc:
+        raise BagSchemaError(f"{directory}: {topic} carries no signal layout of the stack (label {label[:60]!r}: "
+                             f"{exc})") from None
+    if len(rows[0]) != 1 + len(layout.names):
+        raise BagSchemaError(f"{directory}: {topic}: {len(rows[0])} values per message, its layout names "
+                             f"{1 + len(layout.names)}")
     A = np.array(rows, dtype=float).reshape(len(rows), -1)
     return Signal(A[:, 0], A[:, 1:], layout, np.array(times, dtype=np.int64))
 
@@ -91,8 +109,27 @@ def _last_diagnostics(directory: Path) -> tuple[dict[str, dict[str, float]], dic
 
 
 def load_recording(directory: str | Path) -> Recording:
+    """The recording in ``directory`` (a bag folder, or one of its ``.mcap`` files).
+
+    Raises
+    ------
+    spline_msgs_py.bag.BagError
+        One-line errors naming the bag: missing (``BagNotFoundError``), damaged (truncated, a
+        CRC mismatch, broken framing: ``BagFormatError`` subclasses), without ``/plant/state``
+        (``BagTopicError``, listing the topics it has) or with a signal topic of another type or
+        schema (``BagSchemaError``).
+    """
+    from spline_msgs_py.msg import type_hash
+
     directory = Path(directory)
     s = summary(directory)
+    for spec in (topics.PLANT_STATE, topics.REFERENCE, topics.CONTROLLER_COMMAND):
+        if spec is topics.PLANT_STATE or (spec.name in s.topics and s.topics[spec.name].message_count):
+            try:
+                expected_hash = type_hash(spec.msg_type_name)
+            except Exception:  # noqa: BLE001 - no hash known here: compare the type name only
+                expected_hash = None
+            s.require_topic(spec.name, spec.msg_type_name, expected_hash)
     signals = {t: sig for t in ("/plant/state", "/reference", "/controller/command")
                if (sig := _signal(directory, t)) is not None}
     diags, levels = _last_diagnostics(directory)
@@ -120,6 +157,8 @@ def analyze(directory: str | Path, out: str | Path) -> dict[str, Any]:
     x, xnames, xunits = st.select("x.")
     y, ynames, yunits = st.select("y.")
     t = st.t
+    x_seen = x  # what the controller saw (measured, when the scenario has measurement noise)
+    x, y = _true_state(directory, t, x, y)
     ref = rec.signals.get("/reference")
     cmd = rec.signals.get("/controller/command")
     yd = np.full_like(y, np.nan)
@@ -135,7 +174,8 @@ def analyze(directory: str | Path, out: str | Path) -> dict[str, Any]:
     meta = rec.metadata
     settle = float(meta.get("settle_time", 0.0))
     m = tracking_metrics(t[ok], (y - yd)[ok], u[ok], settle, output_names=ynames, input_names=unames,
-                         states=x[ok], state_names=xnames)
+                         states=x[ok], state_names=xnames, tracked=_tracked(directory, len(ynames)))
+    m.update(_parameter_report(directory, t[ok], x_seen[ok], ref))
     m["scenario"] = meta.get("scenario")
     m["mode"] = meta.get("mode")
     m["samples_with_command_and_reference"] = int(ok.sum())
@@ -164,6 +204,57 @@ def analyze(directory: str | Path, out: str | Path) -> dict[str, Any]:
         plots.plot_inputs(out / "inputs.png", t, u, unames, uunits, f"{name}: inputs")
     plots.plot_states(out / "states.png", t, x, xnames, xunits, f"{name}: states")
     return m
+
+
+def _tracked(directory, n_outputs: int) -> list[bool] | None:
+    """The recorded scenario's ``tracked`` flags (``None``, all tracked, when the bag's run
+    metadata holds no scenario or its flags do not match the recorded outputs)."""
+    from .replay import scenario_from_bag
+    from .reports import tracked_outputs
+
+    try:
+        flags = tracked_outputs(scenario_from_bag(directory))
+    except ValueError:
+        return None
+    return flags if flags is not None and len(flags) == n_outputs else None
+
+
+def _true_state(directory, t: np.ndarray, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The true ``(x, y)`` from the recorded measured ones: ``/plant/state`` carries
+    ``x_k + n_k``, and the measurement noise ``n_k`` is a known function of the scenario's seed
+    and ``k`` (:mod:`spline_plant.noise`), so it is subtracted again (equal to the true state to
+    rounding, one ulp of ``x_k + n_k``). Unchanged without noise or without a scenario."""
+    from .replay import scenario_from_bag
+
+    try:
+        scn = scenario_from_bag(directory)
+    except ValueError:
+        return x, y
+    if scn.plant is None or scn.plant.noise is None:
+        return x, y
+    plant = scn.build_plant()
+    pert = scn.plant.perturbations(plant, scn.dt)
+    ks = np.rint(np.asarray(t) / scn.dt).astype(np.int64)
+    xt = np.array([x[i] - pert.state.sample(int(k), scn.dt) for i, k in enumerate(ks)]).reshape(x.shape)
+    yt = np.array([plant.output(v) for v in xt]).reshape(y.shape)
+    return xt, yt
+
+
+def _parameter_report(directory, t: np.ndarray, x_seen: np.ndarray, ref) -> dict[str, Any]:
+    """``max_abs_theta`` / ``theta_norm_final`` (:func:`~.metrics.parameter_metrics`): the
+    estimates are not on the wire, so the controller is replayed offline on the states it saw and
+    the recorded references (null for a controller that adapts nothing)."""
+    from .closed_loop import replay_parameters
+    from .replay import scenario_from_bag
+
+    try:
+        scn = scenario_from_bag(directory)
+    except ValueError:
+        return parameter_metrics(None, None)
+    if scn.controller is None or ref is None or not len(t):
+        return parameter_metrics(None, None)
+    R = _align(t, ref.t, ref.values).reshape(len(t), scn.build_plant().n_outputs, -1)
+    return parameter_metrics(*replay_parameters(scn.build_controller(), t, scn.dt, x_seen, R))
 
 
 def _controller_report(directory, t, x, u, y, yd, ref, out: Path, title: str) -> dict[str, Any]:

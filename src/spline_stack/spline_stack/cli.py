@@ -6,7 +6,10 @@ import json
 import sys
 from pathlib import Path
 
+from spline_msgs_py.bag.errors import BagError
+
 from .scenario import ScenarioError, list_scenarios, load_scenario
+from .sweep.spec import SweepSpecError
 
 __all__ = ["main"]
 
@@ -100,6 +103,44 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import SweepEngineError, SweepResultsError, dask_available, load_spec, run_sweep
+
+    if args.workers is not None and args.workers < 0:
+        print("spline-stack: sweep: --workers must be >= 0", file=sys.stderr)
+        return 2
+    spec = load_spec(args.spec)
+    if args.workers != 0 and not args.scheduler and not dask_available():
+        print("spline-stack: sweep: Dask is not installed; running in this process", file=sys.stderr)
+    try:
+        summary = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
+                            progress=not args.quiet, plots=not args.no_plots)
+    except (SweepEngineError, SweepResultsError) as exc:
+        print(f"spline-stack: sweep: {exc}", file=sys.stderr)
+        return 1
+    print(json.dumps({"runs": summary["runs"], "status": summary["status"], "engine": summary["engine"]}))
+    print(f"wrote {args.out}/", file=sys.stderr)
+    return 0
+
+
+def _cmd_figures(args: argparse.Namespace) -> int:
+    from .figures import make_figures
+
+    only = args.only.split(",") if args.only is not None else None
+    out = Path(args.out)
+    try:
+        summary = make_figures(out, only=only, jobs=args.jobs,
+                               log=None if args.quiet else (lambda msg: print(msg, file=sys.stderr)))
+    except ValueError as exc:
+        print(f"spline-stack: {exc}", file=sys.stderr)
+        return 2
+    print(json.dumps(summary))
+    for name, err in summary["failed"].items():
+        print(f"spline-stack: figures: {name} failed: {err}", file=sys.stderr)
+    print(f"wrote {out / 'index.html'}", file=sys.stderr)
+    return 1 if summary["failed"] else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="spline-stack", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -146,6 +187,22 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--scenario", help="with --controller: use this scenario instead of the bag's")
     s.add_argument("--tolerance", type=float, default=1e-9, help="with --controller: allowed max |du|")
     s.set_defaults(func=_cmd_replay)
+    s = sub.add_parser("sweep", help="Monte Carlo or grid sweep of a scenario, on Dask or in-process (docs/sweeps.md)")
+    s.add_argument("spec", metavar="SPEC.yaml")
+    s.add_argument("--out", metavar="DIR", required=True, help="results folder (runs.csv, summary.json, plots)")
+    s.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="embedded Dask LocalCluster of N processes (default: the core count); 0 = in this process")
+    s.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:port)")
+    s.add_argument("--resume", action="store_true", help="skip the runs already in DIR/runs.csv")
+    s.add_argument("--no-plots", action="store_true", help="write runs.csv and summary.json only")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(func=_cmd_sweep)
+    s = sub.add_parser("figures", help="regenerate the seed's figures by number (fig_6_9.png, ...) and index.html")
+    s.add_argument("--out", metavar="DIR", required=True, help="output folder")
+    s.add_argument("--only", metavar="NAMES", help="comma-separated figure names, e.g. fig_6_9,fig_2_2")
+    s.add_argument("--jobs", type=int, default=None, metavar="N", help="worker processes (default: core count)")
+    s.add_argument("--quiet", action="store_true", help="no progress lines")
+    s.set_defaults(func=_cmd_figures)
     for register in _EXTRA_COMMANDS:
         register(sub)
     return p
@@ -158,9 +215,17 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
+    except SweepSpecError as exc:
+        print(f"spline-stack: sweep spec error: {exc}", file=sys.stderr)
+        return 2
     except ScenarioError as exc:
         print(f"spline-stack: scenario error: {exc}", file=sys.stderr)
         return 2
+    except BagError as exc:  # a missing, damaged or foreign bag: one line, no traceback
+        from spline_msgs_py.bag.cli import error_line
+
+        print(f"spline-stack: {error_line(exc)}", file=sys.stderr)
+        return exc.exit_code
     except KeyboardInterrupt:
         return 130
 

@@ -4,6 +4,16 @@ At each sample ``t_k = k * dt`` the controller sees ``x_k`` and ``r(t_k)`` and r
 the plant is then advanced over ``[t_k, t_k + dt]`` with ``u_k`` held (zero-order hold). The
 node stack runs the same loop across processes (the plant node's stepper), and lockstep runs
 equal this one sample for sample.
+
+With measurement noise and an input disturbance (:class:`spline_plant.noise.Perturbations`) the
+controller sees ``x_k + n_k`` and the plant integrates ``u_k + d_k``; :class:`SimResult` keeps
+the true state (``x``, ``y``, ``e``: what the metrics use) and the measured one (``x_meas``,
+``y_meas``).
+
+With ``track_parameters``, an adaptive controller's estimate (``controller.parameters()`` not
+None) is tracked:
+``theta_max_abs[k] = max_j |theta_hat_k,j|`` of the estimate used at sample ``k`` (before that
+sample's update) and ``theta_final``, the estimate after the last update.
 """
 from __future__ import annotations
 
@@ -17,10 +27,11 @@ from numpy.typing import ArrayLike, NDArray
 from spline_controller.protocols import Controller, Reference, evaluate_reference
 from spline_msgs_py.signals import Signals
 from spline_plant.engine import ControlAffinePlant, sample_times, step_ivp
+from spline_plant.noise import Perturbations
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["SimResult", "simulate"]
+__all__ = ["SimResult", "simulate", "replay_parameters"]
 
 
 @dataclasses.dataclass
@@ -42,6 +53,13 @@ class SimResult:
         Tracking error ``y - yd``.
     extras : dict of str to ndarray
         Controller-internal signals logged at each sample (``controller.log()`` if provided).
+    x_meas, y_meas : ndarray or None
+        The measured state and output the controller saw (None without measurement noise:
+        they equal ``x``, ``y``).
+    theta_max_abs : ndarray, shape (N,), or None
+        ``max_j |theta_hat_j|`` of the estimate used at each sample (None if nothing adapts).
+    theta_final : ndarray or None
+        The estimate after the last update.
     """
 
     t: FloatArray
@@ -54,6 +72,10 @@ class SimResult:
     inputs: Signals
     outputs: Signals
     extras: dict[str, FloatArray] = dataclasses.field(default_factory=dict)
+    x_meas: FloatArray | None = None
+    y_meas: FloatArray | None = None
+    theta_max_abs: FloatArray | None = None
+    theta_final: FloatArray | None = None
 
     def state(self, name: str) -> FloatArray:
         return self.x[:, self.states.index(name)]
@@ -61,15 +83,20 @@ class SimResult:
     def input(self, name: str) -> FloatArray:
         return self.u[:, self.inputs.index(name)]
 
-    def to_npz(self, path: str) -> None:
-        """Save every trajectory with its names and units (``numpy.savez_compressed``)."""
+    def to_npz(self, path: str, *, compress: bool = False) -> None:
+        """Save every trajectory with its names and units (``numpy.savez``; ``compress`` uses
+        ``numpy.savez_compressed``: about half the size, and most of the write time of a
+        ``simulate`` run)."""
         arrays = {"t": self.t, "x": self.x, "u": self.u, "y": self.y, "yd": self.yd, "e": self.e}
         for sig, key in ((self.states, "states"), (self.inputs, "inputs"), (self.outputs, "outputs")):
             arrays[f"{key}_names"] = np.array(sig.names)
             arrays[f"{key}_units"] = np.array(sig.units)
         for k, v in self.extras.items():
             arrays[f"extra_{k}"] = v
-        np.savez_compressed(path, **arrays)
+        for key in ("x_meas", "y_meas", "theta_max_abs", "theta_final"):
+            if getattr(self, key) is not None:
+                arrays[key] = getattr(self, key)
+        (np.savez_compressed if compress else np.savez)(path, **arrays)
 
 
 def _check_vector(name: str, v: ArrayLike, n: int) -> FloatArray:
@@ -94,6 +121,8 @@ def simulate(
     rtol: float = 1e-10,
     atol: float = 1e-12,
     progress: Callable[[int, int], None] | None = None,
+    perturbations: Perturbations | None = None,
+    track_parameters: bool = False,
 ) -> SimResult:
     """Run ``plant`` under ``controller`` tracking ``reference`` for ``duration`` seconds.
 
@@ -108,6 +137,12 @@ def simulate(
         period, the accuracy reference used in tests.
     progress : callable, optional
         Called as ``progress(k, n)`` every 1000 samples and at the end.
+    perturbations : Perturbations, optional
+        Measurement noise (the controller sees ``x_k + n_k``) and input disturbance (the plant
+        integrates ``u_k + d_k``), the same samples as the plant node's stepper.
+    track_parameters : bool
+        Record ``theta_max_abs`` and ``theta_final`` of an adaptive controller (one
+        ``controller.parameter_peak()`` per sample).
     """
     if dt <= 0 or not math.isfinite(dt):
         raise ValueError(f"dt: must be positive and finite, got {dt}")
@@ -132,10 +167,23 @@ def simulate(
     update = controller.update
     step = plant.step
     reference_path = integrator == "solve_ivp"
+    pert = perturbations if perturbations is not None and perturbations.active else None
+    noisy = pert is not None and pert.state is not None
+    XM = np.empty((n, plant.n_states)) if noisy else None
+    params = getattr(controller, "parameters", None) if track_parameters else None
+    TH = np.empty(n) if params is not None and params() is not None else None
+    peak = getattr(controller, "parameter_peak", None) if TH is not None else None
 
     for k in range(n):
         t = float(t_grid[k])
-        u = update(t, dt, x, R[k])
+        if TH is not None:
+            TH[k] = peak()
+        if noisy:
+            xm = pert.measure(k, x)
+            XM[k] = xm
+            u = update(t, dt, xm, R[k])
+        else:
+            u = update(t, dt, x, R[k])
         X[k] = x
         U[k] = u
         Y[k] = output(x)
@@ -143,10 +191,11 @@ def simulate(
             logged.append(log())
         if k == n - 1:
             break
+        ua = u if pert is None else pert.disturb(k, u)
         if reference_path:
-            x = step_ivp(plant, t, float(t_grid[k + 1]), x, u, rtol=rtol, atol=atol)
+            x = step_ivp(plant, t, float(t_grid[k + 1]), x, ua, rtol=rtol, atol=atol)
         else:
-            x = step(t, x, u, h, substeps)
+            x = step(t, x, ua, h, substeps)
         if progress is not None and k % 1000 == 0:
             progress(k, n)
     if progress is not None:
@@ -155,4 +204,27 @@ def simulate(
         t=t_grid, x=X, u=U, y=Y, yd=YD, e=Y - YD,
         states=plant.states, inputs=plant.inputs, outputs=plant.outputs,
         extras={key: np.array([row[key] for row in logged], dtype=float) for key in (logged[0] if logged else ())},
+        x_meas=XM, y_meas=None if XM is None else np.array([output(v) for v in XM]).reshape(n, plant.n_outputs),
+        theta_max_abs=TH, theta_final=None if TH is None else np.asarray(params(), dtype=float),
     )
+
+
+def replay_parameters(controller: Controller, t: ArrayLike, dt: float, x: ArrayLike,
+                      r: ArrayLike) -> tuple[FloatArray | None, FloatArray | None]:
+    """``(theta_max_abs, theta_final)`` as :func:`simulate` tracks them, recomputed by running
+    ``controller`` offline on the states it saw ``x`` (shape (N, n_states); the measured ones
+    when there is noise) and the references ``r`` (shape (N, n_outputs, order + 1)).
+    ``(None, None)`` if the controller adapts nothing."""
+    params = getattr(controller, "parameters", None)
+    controller.reset()
+    if params is None or params() is None:
+        return None, None
+    peak = controller.parameter_peak  # type: ignore[attr-defined]
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    r = np.asarray(r, dtype=float)
+    th = np.empty(len(t))
+    for k in range(len(t)):
+        th[k] = peak()
+        controller.update(float(t[k]), dt, x[k], r[k])
+    return th, np.asarray(params(), dtype=float)

@@ -15,7 +15,7 @@ import numpy as np
 
 from . import plots
 
-__all__ = ["REPORTS", "report"]
+__all__ = ["REPORTS", "report", "tracked_outputs"]
 
 
 def _aircraft(scn, res, plant, out: Path, title: str) -> dict[str, Any]:
@@ -36,6 +36,16 @@ def report(scn, res, plant, out: Path, title: str) -> dict[str, Any]:
     """Extra metrics (and figures written into ``out``) for the scenario's controller type."""
     fn = REPORTS.get(scn.controller.type if scn.controller else "")
     return fn(scn, res, plant, out, title) if fn else {}
+
+
+def tracked_outputs(scn) -> list[bool] | None:
+    """Which of the plant's outputs the scenario tracks: the reference's ``tracked`` flags
+    (``reference.outputs[i].tracked``, default true; every state of the aircraft reference
+    model); ``None`` for a scenario without a reference (all outputs count)."""
+    if scn.reference is None:
+        return None
+    flags = getattr(scn.build_reference(), "tracked", None)
+    return None if flags is None else [bool(b) for b in flags]
 
 
 def needs_extras(scn) -> bool:

@@ -69,14 +69,16 @@ class Scenario:
         """What the plant node publishes on ``/plant/description``."""
         return self._closed_loop_part(self.plant, "plant").describe()
 
-    def build_reference(self) -> Any:
-        return build_reference(self._closed_loop_part(self.reference, "reference"))
+    def build_reference(self, plant: PlantDescription | None = None) -> Any:
+        """The reference, for the described plant (default: this scenario's) at ``timing.dt``."""
+        return build_reference(self._closed_loop_part(self.reference, "reference"),
+                               plant or self.plant_description, self.dt)
 
     def build_controller(self, plant: PlantDescription | None = None) -> Any:
         """The controller, designed from the plant's description (default: this scenario's)."""
         ref = self._closed_loop_part(self.reference, "reference")
         return build_controller(self._closed_loop_part(self.controller, "controller"),
-                                plant or self.plant_description, BuildContext(ref.order))
+                                plant or self.plant_description, BuildContext(ref.order, ref.type))
 
     def _closed_loop_part(self, part: Any, name: str) -> Any:
         if part is None:

@@ -15,8 +15,9 @@ from spline_msgs_py.scenario import ScenarioError, check_keys, number, section
 
 from . import plots
 from .closed_loop import SimResult, simulate
-from .metrics import tracking_metrics
-from .reports import report
+from .fastloop import fast_path
+from .metrics import parameter_metrics, tracking_metrics
+from .reports import report, tracked_outputs
 from .scenario import Scenario
 
 __all__ = ["run_scenario", "write_outputs", "run_fit", "ProgressBar"]
@@ -52,8 +53,14 @@ def run_scenario(scn: Scenario, *, progress: bool = False, integrator: str = "rk
     if reference.n_outputs != plant.n_outputs:
         raise ScenarioError("reference.outputs", f"has {reference.n_outputs} outputs, the plant {plant.n_outputs}")
     bar = ProgressBar(scn.name, enabled=progress)
-    res = simulate(plant, controller, reference, duration=scn.duration, dt=scn.dt, x0=scn.x0(plant),
-                   substeps=scn.substeps, integrator=integrator, progress=bar)
+    fast = fast_path(scn, plant=plant, controller=controller, reference=reference) if integrator == "rk4" else None
+    if fast is not None:  # the compiled loop of the same arithmetic (spline_stack.fastloop)
+        res = fast(bar, track_parameters=True)
+    else:
+        pert = scn.plant.perturbations(plant, scn.dt) if scn.plant is not None else None
+        res = simulate(plant, controller, reference, duration=scn.duration, dt=scn.dt, x0=scn.x0(plant),
+                       substeps=scn.substeps, integrator=integrator, progress=bar, perturbations=pert,
+                       track_parameters=True)
     diag = getattr(controller, "diagnostics", None)
     res.extras["_diagnostics"] = diag() if diag else {}  # type: ignore[assignment]
     return res
@@ -61,10 +68,12 @@ def run_scenario(scn: Scenario, *, progress: bool = False, integrator: str = "rk
 
 def scenario_metrics(scn: Scenario, res: SimResult) -> dict[str, Any]:
     m = tracking_metrics(res.t, res.e, res.u, scn.settle_time, output_names=res.outputs.names,
-                         input_names=res.inputs.names, states=res.x, state_names=res.states.names)
+                         input_names=res.inputs.names, states=res.x, state_names=res.states.names,
+                         tracked=tracked_outputs(scn))
     m["scenario"] = scn.name
     m["dt"] = scn.dt
     m["duration"] = scn.duration
+    m.update(parameter_metrics(res.theta_max_abs, res.theta_final))
     diag = res.extras.get("_diagnostics")
     if isinstance(diag, dict):
         m["controller_diagnostics"] = diag

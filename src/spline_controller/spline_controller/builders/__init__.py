@@ -15,20 +15,27 @@ from spline_msgs_py.description import PlantDescription
 
 from ..config import BuildContext, ControllerConfig, ReferenceConfig
 from ..errors import ControllerConfigError
-from .aircraft import build_aircraft_jet_inverse
+from .aircraft import build_aircraft_jet_inverse, build_aircraft_reference_model
 from .common import build_approximator, build_basis
 from .references import build_constant, build_sinusoids, build_smooth_steps
 from .scalar import build_scalar_tracking
-from .slosh import build_gimbal_adaptive, build_seed_siso, build_siso_adaptive
+from .slosh import build_gimbal_adaptive, build_seed_siso, build_siso_adaptive, build_tilt_free_reference
 
 __all__ = ["build_basis", "build_approximator", "build_reference", "build_controller",
-           "CONTROLLER_BUILDERS", "REFERENCE_BUILDERS"]
+           "CONTROLLER_BUILDERS", "REFERENCE_BUILDERS", "PLANT_REFERENCE_BUILDERS"]
 
 #: ``reference.type`` -> builder(section, field).
 REFERENCE_BUILDERS: dict[str, Callable[..., Any]] = {
     "sinusoids": build_sinusoids,
     "constant": build_constant,
     "smooth_steps": build_smooth_steps,
+}
+
+#: ``reference.type`` -> builder(section, plant description, dt, field): references that are
+#: designed from the plant (a reference model sampled at the plant's period ``dt``).
+PLANT_REFERENCE_BUILDERS: dict[str, Callable[..., Any]] = {
+    "aircraft_reference_model": build_aircraft_reference_model,
+    "slosh_tilt_free": build_tilt_free_reference,
 }
 
 #: ``controller.type`` -> builder(params, plant description, context, field).
@@ -41,12 +48,22 @@ CONTROLLER_BUILDERS: dict[str, Callable[..., Any]] = {
 }
 
 
-def build_reference(cfg: ReferenceConfig):
-    """The reference of a ``reference`` section (``reference.type`` picks the builder)."""
+def build_reference(cfg: ReferenceConfig, plant: PlantDescription | None = None, dt: float | None = None):
+    """The reference of a ``reference`` section (``reference.type`` picks the builder).
+
+    ``plant`` (the plant's description) and ``dt`` (``timing.dt``) are needed by the types of
+    :data:`PLANT_REFERENCE_BUILDERS` only.
+    """
+    if cfg.type in PLANT_REFERENCE_BUILDERS:
+        if plant is None or dt is None:
+            raise ControllerConfigError("reference.type", f"{cfg.type!r} is built from the plant's description and "
+                                        "timing.dt; none given")
+        return PLANT_REFERENCE_BUILDERS[cfg.type](dict(cfg.spec), plant, dt, "reference")
     try:
         builder = REFERENCE_BUILDERS[cfg.type]
     except KeyError:
-        raise ControllerConfigError("reference.type", f"unknown {cfg.type!r}; known: {sorted(REFERENCE_BUILDERS)}") from None
+        known = sorted(REFERENCE_BUILDERS) + sorted(PLANT_REFERENCE_BUILDERS)
+        raise ControllerConfigError("reference.type", f"unknown {cfg.type!r}; known: {known}") from None
     return builder(dict(cfg.spec), "reference")
 
 

@@ -8,9 +8,9 @@ from typing import Any
 import numpy as np
 
 from spline_msgs_py.description import PlantDescription
-from spline_msgs_py.scenario import check_keys, number, numbers, section
+from spline_msgs_py.scenario import check_keys, choice, number, numbers, section
 
-from ..adaptation import AdaptiveSpline
+from ..adaptation import DEADZONE_KINDS, AdaptiveSpline
 from ..bspline import TensorBSplineBasis, UniformBSplineBasis, fit_lstsq
 from ..errors import ControllerConfigError
 from ..nominal import scalar_functions
@@ -35,7 +35,7 @@ def build_basis(spec: Mapping[str, Any], field: str) -> UniformBSplineBasis | Te
 
 
 _APPROX_KEYS = {"type", "value", "amplitude", "frequency", "domain", "n", "k", "axes", "theta0",
-                "gamma", "lower", "upper", "sigma", "fit", "adapt"}
+                "gamma", "lower", "upper", "sigma", "nu", "d0", "deadzone", "fit", "adapt"}
 
 
 def build_approximator(spec: Any, field: str, plant: PlantDescription | None = None, fit_target: str = "drift"):
@@ -43,8 +43,10 @@ def build_approximator(spec: Any, field: str, plant: PlantDescription | None = N
 
     - a number, or ``{type: constant, value}``;
     - ``{type: cosine, amplitude, frequency}``: ``amplitude cos(frequency x)`` (prior knowledge);
-    - ``{type: spline, domain, n, k, theta0, gamma, lower, upper, sigma, fit}``: an
-      :class:`AdaptiveSpline`. ``fit: {samples: 200}`` fits it offline by least squares to the
+    - ``{type: spline, domain, n, k, theta0, gamma, lower, upper, sigma, nu, d0, deadzone, fit}``:
+      an :class:`AdaptiveSpline` (``sigma``: sigma-modification, ``nu``: e-modification,
+      ``d0``: dead-zone size, ``deadzone``: ``smooth`` (default) or ``switch``; see
+      :meth:`AdaptiveSpline.adapt`). ``fit: {samples: 200}`` fits it offline by least squares to the
       nominal drift (``fit_target='drift'``) or input gain (``'gain'``) of the plant's
       description on the domain (:func:`spline_controller.nominal.scalar_functions`).
     """
@@ -80,7 +82,11 @@ def build_approximator(spec: Any, field: str, plant: PlantDescription | None = N
     lower = number(spec["lower"], f"{field}.lower") if "lower" in spec else -math.inf
     upper = number(spec["upper"], f"{field}.upper") if "upper" in spec else math.inf
     sigma = number(spec.get("sigma", 0.0), f"{field}.sigma", nonneg=True)
+    nu = number(spec.get("nu", 0.0), f"{field}.nu", nonneg=True)
+    d0 = number(spec.get("d0", 0.0), f"{field}.d0", nonneg=True)
+    deadzone = choice(spec, "deadzone", "smooth", DEADZONE_KINDS, field)
     try:
-        return AdaptiveSpline(basis, theta0, gamma, lower=lower, upper=upper, sigma=sigma)
+        return AdaptiveSpline(basis, theta0, gamma, lower=lower, upper=upper, sigma=sigma, nu=nu, d0=d0,
+                              deadzone=deadzone)
     except ValueError as exc:
         raise ControllerConfigError(field, str(exc)) from None

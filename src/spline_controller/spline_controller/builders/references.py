@@ -1,4 +1,10 @@
-"""Builders of the references (``reference.type``: sinusoids, constant, smooth_steps)."""
+"""Builders of the references (``reference.type``: sinusoids, constant, smooth_steps).
+
+A per-output reference (``sinusoids``) marks an output that is only reported, not tracked, with
+``tracked: false`` on its row (``outputs[i].tracked``, default true): its row is a placeholder
+that the controller may ignore and the metrics leave out. The reference model of the aircraft
+(``aircraft_reference_model``) is built in :mod:`.aircraft`.
+"""
 from __future__ import annotations
 
 import math
@@ -10,11 +16,16 @@ from spline_msgs_py.scenario import check_keys, number, numbers, section
 from ..errors import ControllerConfigError
 from ..references import ConstantReference, MultiReference, SinusoidSum, SinusoidTerm, SmoothStep
 
-__all__ = ["build_sinusoids", "build_constant", "build_smooth_steps"]
+__all__ = ["build_sinusoids", "build_constant", "build_smooth_steps", "sinusoid_output"]
 
 
-def _sinusoid_output(spec: Mapping[str, Any], order: int, field: str) -> SinusoidSum:
-    check_keys(spec, {"terms", "offset"}, field)
+def sinusoid_output(spec: Mapping[str, Any], order: int, field: str, *, allow_tracked: bool = False) -> SinusoidSum:
+    """One scalar sum of sinusoids: ``{terms: [{amplitude, omega, phase, kind}], offset}`` (and
+    ``tracked`` when ``allow_tracked``)."""
+    check_keys(spec, {"terms", "offset"} | ({"tracked"} if allow_tracked else set()), field)
+    tracked = spec.get("tracked", True)
+    if not isinstance(tracked, bool):
+        raise ControllerConfigError(f"{field}.tracked", f"expected true or false, got {tracked!r}")
     terms_spec = section(spec, "terms", field, required=False, default=[])
     if not isinstance(terms_spec, list):
         raise ControllerConfigError(f"{field}.terms", "expected a list")
@@ -28,7 +39,7 @@ def _sinusoid_output(spec: Mapping[str, Any], order: int, field: str) -> Sinusoi
         phase = number(ts.get("phase", 0.0), f"{f}.phase") + (math.pi / 2 if kind == "cos" else 0.0)
         terms.append(SinusoidTerm(number(section(ts, "amplitude", f), f"{f}.amplitude"),
                                   number(section(ts, "omega", f), f"{f}.omega"), phase))
-    return SinusoidSum(terms, number(spec.get("offset", 0.0), f"{field}.offset"), order=order)
+    return SinusoidSum(terms, number(spec.get("offset", 0.0), f"{field}.offset"), order=order, tracked=tracked)
 
 
 def _order(spec: Mapping[str, Any], field: str) -> int:
@@ -53,7 +64,10 @@ def _combined(parts: list[Any]):
 
 def build_sinusoids(spec: Mapping[str, Any], field: str):
     order, outs = _order_and_outputs(spec, field)
-    return _combined([_sinusoid_output(o, order, f"{field}.outputs[{i}]") for i, o in enumerate(outs)])
+    parts = [sinusoid_output(o, order, f"{field}.outputs[{i}]", allow_tracked=True) for i, o in enumerate(outs)]
+    if not any(p.tracked[0] for p in parts):
+        raise ControllerConfigError(f"{field}.outputs", "every output is marked tracked: false; track at least one")
+    return _combined(parts)
 
 
 def build_constant(spec: Mapping[str, Any], field: str):

@@ -7,6 +7,11 @@ Rows of :data:`spline_controller.builders.CONTROLLER_BUILDERS`:
   inputs ``delta, F_T, M`` with weighted minimum-norm allocation;
 - ``slosh_siso_seed``: the seed's (5.45)/(5.52)/(5.53) run literally (a demonstration).
 
+and of :data:`spline_controller.builders.PLANT_REFERENCE_BUILDERS`:
+
+- ``slosh_tilt_free``: the gimbal scenarios' v_z manoeuvre made by pitching
+  (:class:`~..references_slosh.TiltFreeReference`, ``docs/slosh_control.md`` section 4.8).
+
 The first two build the same :class:`~.controllers.slosh.SlidingSplineController`; they differ
 only in their defaults. Both run on any slosh model whose states provide the features they use
 (so the single-slosh controllers also run on ``slosh_multimass``, which has unmodelled modes).
@@ -38,10 +43,14 @@ from ..config import BuildContext
 from ..controllers.slosh import Feature, SeedSISOController, SlidingChannel, SlidingSplineController
 from ..errors import ControllerConfigError
 from ..nominal import require
+from ..references import SinusoidSum
+from ..references_slosh import TiltFreeReference
 from .common import build_approximator
+from .references import sinusoid_output
 
 __all__ = ["resolve_feature", "build_slosh_spline", "build_sliding_controller", "build_siso_adaptive",
-           "build_gimbal_adaptive", "build_seed_siso", "gimbal_null_space_map"]
+           "build_gimbal_adaptive", "build_seed_siso", "gimbal_null_space_map",
+           "build_tilt_free_reference", "reference_v_x_law"]
 
 #: rate feature of each relative-degree-2 output
 _RATE = {"theta": "theta_dot", "psi": "psi_dot", "psi_1": "psi_dot_1"}
@@ -184,7 +193,38 @@ def _named_input_map(spec: Mapping[str, Any], plant: PlantDescription, nv: int, 
 
 
 _CHANNEL_KEYS = {"output", "rate", "lam", "c_int", "k", "accel_scale", "kinematic", "robust_gain",
-                 "epsilon", "f_hat", "g_hat", "bound"}
+                 "epsilon", "f_hat", "g_hat", "bound", "slosh_damping"}
+
+#: signals a slosh-damping term may read: relative degree 2 in every slosh model (their rates see
+#: no input), so s' = ... + a chi' stays input-free
+_DAMPABLE = ("psi", "psi_1")
+
+
+def _slosh_damping(spec: Any, feats: _Features, out_name: str, ref_order: int, field: str) -> dict[str, Any]:
+    """``SlidingChannel`` keyword arguments of a channel's ``slosh_damping`` section.
+
+    ``{signal: psi, gain: a, tilt: c_q}`` adds ``a chi`` to the channel's sliding variable,
+    ``chi = psi - c_q y_d'`` (``docs/slosh_control.md`` section 4.7)."""
+    if spec is None:
+        return {}
+    if not isinstance(spec, Mapping):
+        raise ControllerConfigError(field, "expected a mapping {signal, gain, tilt}")
+    check_keys(spec, {"signal", "gain", "tilt"}, field)
+    sig = spec.get("signal", "psi")
+    if sig not in _DAMPABLE:
+        raise ControllerConfigError(f"{field}.signal", f"expected one of {list(_DAMPABLE)} (a relative-degree-2 "
+                                    f"slosh angle), got {sig!r}")
+    if sig == out_name:
+        raise ControllerConfigError(f"{field}.signal", "must differ from the channel's own output")
+    tilt = number(spec.get("tilt", 0.0), f"{field}.tilt")
+    if tilt != 0.0 and ref_order < 2:
+        raise ControllerConfigError("reference.order", f"{field}.tilt needs the reference's 2nd derivative (order: 2)")
+    return {
+        "damp_signal": feats.get(sig, f"{field}.signal"),
+        "damp_rate": feats.get(_RATE[sig], f"{field}.signal"),
+        "damp_gain": number(section(spec, "gain", field), f"{field}.gain"),
+        "damp_tilt": tilt,
+    }
 
 
 def build_sliding_controller(params: Mapping[str, Any], plant: PlantDescription, ctx: BuildContext, field: str, *,
@@ -241,6 +281,7 @@ def build_sliding_controller(params: Mapping[str, Any], plant: PlantDescription,
                                 f"only {ref_order} derivatives")
         kin = bool(cs.get("kinematic", False))
         kinematic |= kin
+        damping = _slosh_damping(cs.get("slosh_damping"), feats, out, ref_order, f"{f}.slosh_damping")
         try:
             channels.append(SlidingChannel(
                 name=str(out), output=oi, ref_row=ref_row, rate=rate,
@@ -251,6 +292,7 @@ def build_sliding_controller(params: Mapping[str, Any], plant: PlantDescription,
                 kinematic=kin,
                 robust_gain=number(cs.get("robust_gain", 0.0), f"{f}.robust_gain", nonneg=True),
                 epsilon=number(cs.get("epsilon", 0.01), f"{f}.epsilon", positive=True),
+                **damping,
             ))
         except ValueError as exc:
             if isinstance(exc, ScenarioError):
@@ -332,3 +374,106 @@ def build_seed_siso(params: Mapping[str, Any], plant: PlantDescription, ctx: Bui
             u_max=number(params.get("u_max", 1000.0), f"{field}.u_max", positive=True), adapt=adapt)
     except ValueError as exc:
         raise ControllerConfigError(field, str(exc)) from None
+
+
+_TILT_FREE_KEYS = {"type", "order", "outputs"}
+_PITCH_KEYS = {"weight", "pitch_from"}
+
+
+def reference_v_x_law(plant: PlantDescription, field: str) -> tuple[float, float]:
+    """``(v_x0, a_x)`` of the axial velocity ``v_x(t) = v_x0 + a_x t`` a reference may assume.
+
+    The reduced models prescribe it (``v_x_law`` of the description); on a full-order model
+    (``v_x`` a state) it is the burn's ``a_x = F_L / (m + m_f)`` (the models' constraint
+    ``v_x' + theta' v_z = F_L / m_tot``, whose ``theta' v_z`` part is second order) from the
+    described initial state's ``v_x``."""
+    law = plant.get("v_x_law")
+    if law is not None:
+        return float(law[0]), float(law[1])
+    if "v_x" in plant.states.names:
+        why = "the axial acceleration F_L / (m + m_f) of a full-order slosh model"
+        F_L, m, m_f = (float(require(plant, k, field, why)) for k in ("F_L", "m", "m_f"))
+        return float(plant.x0[plant.states.index("v_x")]), F_L / (m + m_f)
+    raise ControllerConfigError(field, "this plant has no axial velocity v_x (no v_x_law, no v_x state)")
+
+
+def build_tilt_free_reference(spec: Mapping[str, Any], plant: PlantDescription, dt: float,
+                              field: str) -> TiltFreeReference:
+    """``reference.type: slosh_tilt_free``: v_z's manoeuvre made by pitching (docs/slosh_control.md 4.8).
+
+    ::
+
+        reference:
+          type: slosh_tilt_free
+          order: 2                                   # theta has relative degree 2: order 1 or 2
+          outputs:                                   # one row per plant output, in the plant's order
+            - terms: [{amplitude: 0.3, omega: 0.2}]  # v_z_d: one sinusoid (a sinusoids output)
+            - pitch: {weight: 1.0, pitch_from: 0.0}  # theta_d: the pitch program theta_d' v_x = w v_z_d'
+            - {terms: [], tracked: false}            # psi: any sinusoids output (here: reported only)
+
+    ``weight`` ``w`` in [0, 1] (default 1) is the share of ``v_z_d'`` made by pitching once it
+    starts; pitching starts at ``t0``, the first zero of ``cos(omega t + phase)`` at or after
+    ``pitch_from`` [s] (default 0). ``v_x(t)`` is :func:`reference_v_x_law`'s. ``dt`` is not used
+    (the reference is a function of ``t``). Each row may carry ``tracked`` (default true).
+    """
+    check_keys(spec, _TILT_FREE_KEYS, field)
+    order = int(number(spec.get("order", 2), f"{field}.order", nonneg=True, integer=True))
+    if order not in (1, 2):
+        raise ControllerConfigError(f"{field}.order", f"must be 1 or 2 (theta_d, theta_d', theta_d''), got {order}")
+    names = list(plant.outputs.names)
+    try:
+        vz_row, th_row = TiltFreeReference.rows_of(names)
+    except ValueError as exc:
+        raise ControllerConfigError(f"{field}.type", f"slosh_tilt_free needs a plant with v_z and theta outputs: {exc}") from None
+    outs = section(spec, "outputs", field)
+    if not isinstance(outs, list) or len(outs) != len(names):
+        raise ControllerConfigError(f"{field}.outputs", f"expected a list of {len(names)} rows, one per plant output {names}")
+    tracked: list[bool] = []
+    others: dict[int, SinusoidSum] = {}
+    vz_part: SinusoidSum | None = None
+    pitch: Mapping[str, Any] = {}
+    for i, o in enumerate(outs):
+        f = f"{field}.outputs[{i}]"
+        if not isinstance(o, Mapping):
+            raise ControllerConfigError(f, "expected a mapping")
+        if i == th_row:
+            check_keys(o, {"pitch", "tracked"}, f)
+            flag = o.get("tracked", True)
+            if not isinstance(flag, bool):
+                raise ControllerConfigError(f"{f}.tracked", f"expected true or false, got {flag!r}")
+            pitch = section(o, "pitch", f) or {}
+            if not isinstance(pitch, Mapping):
+                raise ControllerConfigError(f"{f}.pitch", "expected a mapping {weight, pitch_from}")
+            check_keys(pitch, _PITCH_KEYS, f"{f}.pitch")
+            tracked.append(flag)
+            continue
+        part = sinusoid_output(o, order, f, allow_tracked=True)
+        tracked.append(part.tracked[0])
+        if i == vz_row:
+            if len(part.terms) != 1:
+                raise ControllerConfigError(f"{f}.terms", f"the v_z manoeuvre is one sinusoid, got {len(part.terms)} terms")
+            vz_part = part
+        else:
+            others[i] = part
+    if not any(tracked):
+        raise ControllerConfigError(f"{field}.outputs", "every output is marked tracked: false; track at least one")
+    assert vz_part is not None
+    term = vz_part.terms[0]
+    fv = f"{field}.outputs[{vz_row}].terms[0]"
+    if term.omega <= 0:
+        raise ControllerConfigError(f"{fv}.omega", f"must be > 0 (write a negative frequency as a phase), got {term.omega}")
+    fp = f"{field}.outputs[{th_row}].pitch"
+    weight = number(pitch.get("weight", 1.0), f"{fp}.weight", nonneg=True)
+    if weight > 1.0:
+        raise ControllerConfigError(f"{fp}.weight", f"must be in [0, 1], got {weight}")
+    pitch_from = number(pitch.get("pitch_from", 0.0), f"{fp}.pitch_from", nonneg=True)
+    v_x0, a_x = reference_v_x_law(plant, f"{field}.type")
+    if a_x < 0:
+        raise ControllerConfigError(f"{field}.type", f"the plant's axial velocity decreases (a_x = {a_x}); "
+                                    "slosh_tilt_free needs a_x >= 0")
+    try:
+        return TiltFreeReference(len(names), vz_row, th_row, amplitude=term.amplitude, omega=term.omega,
+                                 phase=term.phase, offset=vz_part.offset, v_x0=v_x0, a_x=a_x, weight=weight,
+                                 pitch_from=pitch_from, order=order, others=others, tracked=tracked)
+    except ValueError as exc:  # v_x(t0) <= 0: pitching must start later
+        raise ControllerConfigError(f"{fp}.pitch_from", str(exc)) from None

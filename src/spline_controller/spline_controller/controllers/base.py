@@ -138,6 +138,29 @@ class ControllerBase:
     def diagnostics(self) -> dict[str, int]:
         return dict(self.counters)
 
+    def parameters(self) -> FloatArray | None:
+        """The adapted coefficient estimates ``theta_hat`` as one vector, or None when nothing
+        adapts.
+
+        Derived from ``estimates()`` (a mapping of name to coefficient vector, provided by the
+        adaptive controllers): the array-valued entries, concatenated in the mapping's order.
+        Scalars in ``estimates()`` (fixed constants, adaptive bounds ``eta_hat``) are not
+        coefficients of a spline and are left out. None if the controller has no
+        ``estimates()``, has ``adapt`` false, or no array-valued estimate.
+        """
+        est = getattr(self, "estimates", None)
+        if est is None or getattr(self, "adapt", True) is False:
+            return None
+        parts = [np.ravel(v) for v in est().values() if isinstance(v, np.ndarray)]
+        return np.concatenate(parts).astype(float) if parts else None
+
+    def parameter_peak(self) -> float | None:
+        """``max_j |theta_hat_j|`` of :meth:`parameters` (None when nothing adapts); subclasses
+        may override it with a cheaper, equal computation (it is called once per sample when a
+        run tracks its estimates)."""
+        p = self.parameters()
+        return None if p is None else (float(np.max(np.abs(p))) if p.size else 0.0)
+
     # -- tunable gains -------------------------------------------------------------------------
     def _tunable_gains(self) -> list[Tunable]:
         """The gains that may change at run time (override; default: none)."""

@@ -37,8 +37,9 @@ class ScalarTrackingController(ControllerBase):
     lam : float
         Error gain ``lambda > 0`` [1/s].
     f_hat : AdaptiveSpline, callable or float
-        Drift estimate. An :class:`AdaptiveSpline` with ``adapt=True`` learns by the gradient
-        law; a callable or constant is fixed.
+        Drift estimate. An :class:`AdaptiveSpline` with ``adapt=True`` learns by the law its
+        gains configure (:meth:`AdaptiveSpline.adapt`: the gradient law, with the optional
+        sigma-/e-modification, dead zone and projection); a callable or constant is fixed.
     g_hat : AdaptiveSpline, callable or float, default 1
         Input-gain estimate. When adaptive, its projection box must keep it >= ``g_min`` > 0
         (checked: with a partition of unity, ``theta_g >= g_min`` component-wise implies
@@ -105,12 +106,24 @@ class ScalarTrackingController(ControllerBase):
         gh = self._eval(self.g_hat, xs)
         u = (-self.lam * e - fh + float(r[0, 1])) / gh
         if self.adapt:
+            # s = e for both laws: the dead zone and the e-modification look at the tracking error
             if isinstance(self.f_hat, AdaptiveSpline):
-                self.f_hat.adapt_gradient(dt, e)
+                self.f_hat.adapt(dt, e)
             if isinstance(self.g_hat, AdaptiveSpline):
-                self.g_hat.adapt_gradient(dt, e * u)
+                self.g_hat.adapt(dt, e * u, e)
         self._last_f, self._last_g = fh, gh
         return np.array([u])
+
+    def estimates(self) -> dict[str, FloatArray]:
+        """Coefficient vectors of the adaptive estimates (``f_hat``, ``g_hat``), by name."""
+        return {nm: a.theta for nm, a in (("f_hat", self.f_hat), ("g_hat", self.g_hat))
+                if isinstance(a, AdaptiveSpline)}
+
+    def parameter_peak(self) -> float | None:
+        if not self.adapt:
+            return None
+        peaks = [a.max_abs() for a in (self.f_hat, self.g_hat) if isinstance(a, AdaptiveSpline)]
+        return max(peaks) if peaks else None
 
     def log(self) -> dict[str, float]:
         return {"f_hat": self._last_f, "g_hat": self._last_g}

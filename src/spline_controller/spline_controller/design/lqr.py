@@ -18,7 +18,6 @@ import dataclasses
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
@@ -110,6 +109,8 @@ def lqr_gain(
     R = _mat("R", R, (m, m))
     _check_sym_pd("Q", Q, semi=True)
     _check_sym_pd("R", R, semi=False)
+    import scipy.linalg  # noqa: PLC0415 - deferred: importing the builders must not pull in scipy
+
     X = scipy.linalg.solve_continuous_are(A, B, Q, R)
     X = 0.5 * (X + X.T)
     K = np.linalg.solve(R, B.T @ X)
@@ -127,6 +128,8 @@ def lyapunov_633(A_m: ArrayLike, Q: ArrayLike) -> FloatArray:
     """``P`` solving (6.33), ``P A_m + A_m' P = -Q``, shape (n, n) (symmetrised)."""
     A_m = _mat("A_m", A_m)
     Q = _mat("Q", Q, A_m.shape)
+    import scipy.linalg  # noqa: PLC0415 - deferred: importing the builders must not pull in scipy
+
     P = scipy.linalg.solve_continuous_lyapunov(A_m.T, -Q)
     return 0.5 * (P + P.T)
 
@@ -135,6 +138,8 @@ def lyapunov_lyap_convention(A_m: ArrayLike, Q: ArrayLike) -> FloatArray:
     """``P`` solving MATLAB's ``lyap(A_m, Q)``: ``A_m P + P A_m' = -Q`` (the seed's printed P)."""
     A_m = _mat("A_m", A_m)
     Q = _mat("Q", Q, A_m.shape)
+    import scipy.linalg  # noqa: PLC0415 - deferred: importing the builders must not pull in scipy
+
     P = scipy.linalg.solve_continuous_lyapunov(A_m, -Q)
     return 0.5 * (P + P.T)
 

@@ -44,11 +44,12 @@ class ControllerNode(ReportingNode, runtime.Node):
     def __init__(self) -> None:
         super().__init__("controller")
         scn = self.cfg.scenario
-        order = ReferenceConfig.parse(scn.section("reference")).order
+        ref_cfg = ReferenceConfig.parse(scn.section("reference"))
+        order = ref_cfg.order
         plant = wait_for_description(self)  # names, units and nominal model of the plant
         self.dt = scn.timing.dt
         self.controller = build_controller(ControllerConfig.parse(scn.section("controller")), plant,
-                                           BuildContext(order))
+                                           BuildContext(order, ref_cfg.type))
         self.layouts = layouts_for(plant, order)
         self.n_out, self.order = plant.n_outputs, order
         self.n_x = plant.n_states

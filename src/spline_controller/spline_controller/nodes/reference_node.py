@@ -1,7 +1,7 @@
 """Reference generator node: ``ros2 run spline_controller reference_node``.
 
-Waits for the plant's description (``/plant/description``: the names and units of its outputs),
-then publishes ``/reference`` (y_d and the derivatives the controller needs) on the plant's sample
+Waits for the plant's description (``/plant/description``: the names and units of its outputs,
+and the nominal model a reference model is designed from, e.g. the aircraft's (6.24)), then publishes ``/reference`` (y_d and the derivatives the controller needs) on the plant's sample
 clock: on each ``/plant/state`` at ``t_k`` it publishes ``r(t_{k+1})`` one sample ahead (and
 ``r(t_k)`` if that one was never sent, e.g. at the start), so the reference is normally waiting
 when the next state reaches the controller. Times are exact sample times ``k dt``.
@@ -28,8 +28,9 @@ class ReferenceNode(ReportingNode, runtime.Node):
         super().__init__("reference")
         scn = self.cfg.scenario
         self.dt = scn.timing.dt
-        self.reference = build_reference(ReferenceConfig.parse(scn.section("reference")))
-        self.layouts = layouts_for(wait_for_description(self), self.reference.order)
+        plant = wait_for_description(self)  # output names and units; the nominal model of a reference model
+        self.reference = build_reference(ReferenceConfig.parse(scn.section("reference")), plant, self.dt)
+        self.layouts = layouts_for(plant, self.reference.order)
         self.rejects = Rejections(self)
         lookahead = int(self.declare_parameter(
             "lookahead", 0, "samples of the reference sent ahead of the state: 1..63, 0 = auto (1 in lockstep, "

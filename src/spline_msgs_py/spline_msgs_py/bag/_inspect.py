@@ -73,8 +73,10 @@ def inspect_finalized(path: Path) -> FileStats:
                 records.setdefault(record.name, {}).update(record.metadata)
     except BagFormatError:
         raise
-    except READ_ERRORS as exc:
-        raise BagFormatError(f"{path}: not a readable finalised MCAP file ({exc!r})") from None
+    except Exception as exc:  # noqa: BLE001 - the mcap readers raise many types on bad bytes
+        raise BagFormatError(
+            f"{path}: not a readable finalised MCAP file ({type(exc).__name__}: {exc})"
+        ) from None
 
     stats = FileStats(path=path, profile=header.profile, records=records)
     by_id: dict[int, ChannelInfo] = {}

@@ -1,5 +1,9 @@
 """Command line: ``python -m spline_msgs_py.bag {recover,info} DIR``.
 
+Expected failures (a damaged, foreign or missing bag: every :class:`~.errors.BagError`) print
+one line on stderr and exit with :attr:`~.errors.BagError.exit_code` (1, or 2 for bad input);
+anything else is a bug and keeps its traceback.
+
 The stack's CLI reuses it: ``add_bag_commands(subparsers)`` adds the same sub-commands to an
 existing :mod:`argparse` parser (``spline-stack bag recover DIR``), or call ``main(argv)``.
 """
@@ -16,25 +20,13 @@ from .errors import BagError
 from .reader import summary
 from .recover import recover
 
-__all__ = ["add_bag_commands", "build_parser", "main"]
+__all__ = ["add_bag_commands", "build_parser", "error_line", "main"]
 
 
 def _cmd_recover(args: argparse.Namespace) -> int:
-    report = recover(args.directory)
+    report = recover(args.directory, force=args.force)
     if args.json:
-        print(
-            json.dumps(
-                {
-                    "directory": str(report.directory),
-                    "changed": report.changed,
-                    "metadata_rewritten": report.metadata_rewritten,
-                    "message_count": report.message_count,
-                    "files": [vars(f) for f in report.files],
-                    "removed_temp_files": list(report.removed_temp_files),
-                },
-                indent=2,
-            )
-        )
+        print(json.dumps(report.as_dict(), indent=2))
     else:
         print(report.describe())
     return 0
@@ -78,15 +70,23 @@ def add_bag_commands(subparsers: Any) -> None:
     """Add ``recover`` and ``info`` to an ``argparse`` sub-parser group."""
     p = subparsers.add_parser(
         "recover",
-        help="repair a bag whose writer was killed; idempotent, no-op on a clean bag",
-        description="Rewrite the unfinished last MCAP file with every complete message and "
-        "regenerate metadata.yaml. Refuses a bag whose writer is still running.",
+        help="repair a bag whose writer was killed or whose files are damaged; idempotent",
+        description="Rewrite every unfinished or damaged MCAP file with every message of every "
+        "intact chunk (the original is kept as NAME.orig), report what was lost, and "
+        "regenerate metadata.yaml. Refuses a bag whose writer is still running, and a folder "
+        "that is not a bag of ours unless --force.",
     )
     p.add_argument("directory", help="bag directory")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="also recover a folder that is not a bag of ours (no rosbag2 metadata.yaml, "
+        "MCAP files of another profile)",
+    )
     p.set_defaults(func=_cmd_recover)
     p = subparsers.add_parser("info", help="per-topic counts, time range and run metadata")
-    p.add_argument("directory", help="bag directory")
+    p.add_argument("directory", help="bag directory, or one .mcap file")
     p.add_argument("--json", action="store_true", help="print as JSON")
     p.set_defaults(func=_cmd_info)
 
@@ -98,14 +98,19 @@ def build_parser(prog: str = "python -m spline_msgs_py.bag") -> argparse.Argumen
     return parser
 
 
+def error_line(exc: BagError) -> str:
+    """The one line a command line prints for a bag error (newlines folded)."""
+    return " ".join(str(exc).split())
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit code (0 ok, 1 bag error, 2 usage)."""
+    """Run the CLI; returns the exit code (0 ok, 1 bag unreadable or unrepairable, 2 bad input)."""
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
-    except (BagError, FileNotFoundError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
+    except BagError as exc:
+        print(f"error: {error_line(exc)}", file=sys.stderr)
+        return exc.exit_code
 
 
 if __name__ == "__main__":  # pragma: no cover

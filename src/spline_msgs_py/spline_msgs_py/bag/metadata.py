@@ -256,12 +256,26 @@ def load_metadata(directory: Path) -> dict[str, Any] | None:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         return None
+    except UnicodeDecodeError:
+        raise BagFormatError(f"{path}: not a text file (not UTF-8)") from None
     try:
         document = parse_yaml(text)
     except yaml.YAMLError as exc:
-        raise BagFormatError(f"{path}: not valid YAML: {exc}") from None
+        where = getattr(exc, "problem_mark", None)
+        at = f" at line {where.line + 1}" if where is not None else ""
+        raise BagFormatError(f"{path}: not valid YAML{at}") from None
     if not isinstance(document, dict) or not isinstance(document.get(_TOP_KEY), dict):
-        raise BagFormatError(f"{path}: no {_TOP_KEY!r} mapping")
+        raise BagFormatError(f"{path}: no {_TOP_KEY!r} mapping (not a rosbag2 metadata.yaml)")
+    info = document[_TOP_KEY]
+    paths = info.get("relative_file_paths")
+    if not isinstance(paths, list) or not all(isinstance(p, str) and p for p in paths):
+        raise BagFormatError(f"{path}: relative_file_paths is not a list of file names")
+    try:
+        topics_from_metadata(document)
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise BagFormatError(
+            f"{path}: topics_with_message_count is malformed ({type(exc).__name__}: {exc})"
+        ) from None
     return document
 
 

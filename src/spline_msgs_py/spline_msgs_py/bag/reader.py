@@ -12,8 +12,16 @@ from typing import Any, NamedTuple
 
 from mcap.reader import make_reader
 
-from ._inspect import READ_ERRORS, FileStats, inspect_finalized
-from .errors import BagFormatError
+from ._inspect import FileStats, inspect_finalized
+from ._scan import verify
+from .errors import (
+    BagCorruptError,
+    BagFormatError,
+    BagNotFoundError,
+    BagSchemaError,
+    BagTopicError,
+    BagUsageError,
+)
 from .layout import list_data_files
 from .metadata import (
     RUN_RECORD,
@@ -35,6 +43,27 @@ __all__ = [
 ]
 
 _RECOVER_HINT = "run `python -m spline_msgs_py.bag recover DIR` (spline-stack bag recover DIR)"
+
+
+def resolve_bag(path: str | os.PathLike[str]) -> tuple[Path, Path | None]:
+    """``(directory, file)``: a bag folder gives ``(folder, None)``; an ``.mcap`` file
+    ``(its folder, the file)`` (read alone, as ``ros2 bag info FILE -s mcap`` does).
+
+    Raises
+    ------
+    BagNotFoundError
+        Nothing at ``path``.
+    BagUsageError
+        ``path`` is a file that is not an ``.mcap`` file.
+    """
+    path = Path(path)
+    if path.is_dir():
+        return path, None
+    if path.is_file():
+        if path.suffix != ".mcap":
+            raise BagUsageError(f"{path}: a file but not an .mcap file; pass a bag folder or an .mcap file")
+        return path.parent, path
+    raise BagNotFoundError(path)
 
 
 class BagMessage(NamedTuple):
@@ -102,6 +131,43 @@ class BagSummary:
             return 0
         return self.end_ns - self.start_ns
 
+    def require_topic(
+        self, name: str, type_name: str | None = None, type_hash: str | None = None
+    ) -> TopicSummary:
+        """The topic ``name``, checked to have messages and (if given) the expected type.
+
+        Raises
+        ------
+        BagTopicError
+            The bag has no such topic, or no message on it (the message lists the topics it has).
+        BagSchemaError
+            The topic has another type, or a type hash other than ``type_hash`` (when both
+            the bag and the caller have one).
+        """
+        present = {n: t.type_name for n, t in self.topics.items()}
+        where = self.directory
+        topic = self.topics.get(name)
+        if topic is None and self.needs_recovery and self.unlisted_files:
+            raise BagFormatError(
+                f"{where}: no {name} in the listed files; {', '.join(self.unlisted_files)} not "
+                f"listed in metadata.yaml (unfinished recording?); {_RECOVER_HINT}"
+            )
+        if topic is None:
+            raise BagTopicError(where, name, present)
+        if type_name is not None and topic.type_name != type_name:
+            raise BagSchemaError(
+                f"{where}: {name} has type {topic.type_name or '(none)'}, expected {type_name} "
+                "(a recording from another tool?)"
+            )
+        if type_hash and topic.type_hash and topic.type_hash != type_hash:
+            raise BagSchemaError(
+                f"{where}: {name} has a foreign schema (type hash {topic.type_hash}, "
+                f"expected {type_hash} for {topic.type_name})"
+            )
+        if topic.message_count == 0:
+            raise BagTopicError(where, name, present, f"no messages on {name}")
+        return topic
+
     @property
     def needs_recovery(self) -> bool:
         """True when files exist that ``metadata.yaml`` does not list (or it is missing)."""
@@ -114,38 +180,47 @@ class BagReader:
     Reads the files ``metadata.yaml`` lists. An interrupted recording is readable up to its
     last finalised split file; run :func:`~spline_msgs_py.bag.recover` to get the rest.
 
+    Every file is checked before it is read (each CRC and length, :mod:`._scan`), so a
+    damaged file fails at once with an error naming it and the problem, never half-way
+    through or with wrong data.
+
     Parameters
     ----------
     directory : str or Path
-        Bag directory holding ``metadata.yaml`` (storage ``mcap``).
+        Bag directory holding ``metadata.yaml`` (storage ``mcap``), or one ``.mcap`` file
+        (read alone).
 
     Raises
     ------
-    FileNotFoundError
-        ``directory`` does not exist.
+    BagNotFoundError
+        ``directory`` does not exist (also a :class:`FileNotFoundError`).
     BagFormatError
-        No ``metadata.yaml``, another storage, or listed files missing.
+        No ``metadata.yaml``, another storage, or listed files missing; a data file is
+        truncated (:class:`BagTruncatedError`), fails a CRC (:class:`BagCrcError`) or is
+        otherwise damaged (:class:`BagCorruptError`).
     """
 
     def __init__(self, directory: str | os.PathLike[str]) -> None:
-        self._directory = Path(directory)
-        if not self._directory.is_dir():
-            raise FileNotFoundError(f"bag directory {str(self._directory)!r} does not exist")
-        document = load_metadata(self._directory)
-        if document is None:
-            raise BagFormatError(f"{self._directory}: no metadata.yaml; {_RECOVER_HINT}")
-        self._document = document
-        info = info_of(document)
-        if info.get("storage_identifier") != "mcap":
-            raise BagFormatError(
-                f"{self._directory}: storage {info.get('storage_identifier')!r}, expected 'mcap'"
-            )
-        self._files = [
-            self._directory / PurePath(p).name for p in info.get("relative_file_paths") or []
-        ]
-        missing = [str(p) for p in self._files if not p.exists()]
-        if missing:
-            raise BagFormatError(f"{self._directory}: listed files missing: {missing}")
+        self._directory, single = resolve_bag(directory)
+        if single is not None:
+            self._document: dict[str, Any] = {}
+            self._files = [single]
+        else:
+            document = load_metadata(self._directory)
+            if document is None:
+                raise BagFormatError(f"{self._directory}: no metadata.yaml; {_RECOVER_HINT}")
+            self._document = document
+            info = info_of(document)
+            if info.get("storage_identifier") != "mcap":
+                raise BagFormatError(
+                    f"{self._directory}: storage {info.get('storage_identifier')!r}, expected 'mcap'"
+                )
+            self._files = [self._directory / PurePath(p).name for p in info["relative_file_paths"]]
+            missing = [p.name for p in self._files if not p.exists()]
+            if missing:
+                raise BagFormatError(f"{self._directory}: listed files missing: {missing}")
+        for path in self._files:
+            verify(path)
 
     @property
     def directory(self) -> Path:
@@ -221,7 +296,9 @@ class BagReader:
     ) -> Iterator[tuple[int, BagMessage, Any]]:
         try:
             with open(path, "rb") as stream:
-                reader = make_reader(stream, decoder_factories=[factory] if factory else ())
+                reader = make_reader(
+                    stream, validate_crcs=True, decoder_factories=[factory] if factory else ()
+                )
                 decoders: dict[int, Any] = {}
                 for schema, channel, message in reader.iter_messages(
                     topics=topics,
@@ -250,8 +327,13 @@ class BagReader:
                     yield message.log_time, item, decoded
         except BagFormatError:
             raise
-        except READ_ERRORS as exc:
-            raise BagFormatError(f"{path}: unreadable ({exc!r}); {_RECOVER_HINT}") from None
+        except GeneratorExit:
+            raise
+        except Exception as exc:  # noqa: BLE001 - zstd, lz4, struct, decoders raise their own
+            # only reached by files without CRCs (verify() passed): name the damage, no traceback
+            raise BagCorruptError(
+                f"{path}: unreadable ({type(exc).__name__}: {exc}); {_RECOVER_HINT}"
+            ) from None
 
 
 def read_messages(
@@ -275,7 +357,12 @@ def _decode_run(stats: Iterable[FileStats]) -> dict[str, Any]:
     for item in stats:
         record = item.records.get(RUN_RECORD)
         if record is not None:
-            return decode_run_metadata(record)
+            try:
+                return decode_run_metadata(record)
+            except ValueError as exc:
+                raise BagCorruptError(
+                    f"{item.path}: run metadata record {RUN_RECORD!r} is damaged ({exc})"
+                ) from None
     return {}
 
 
@@ -283,21 +370,43 @@ def summary(directory: str | os.PathLike[str]) -> BagSummary:
     """Per-topic counts, time range and metadata of a bag, from the data files' summaries.
 
     Works on a bag whose writer is running or crashed: it then covers the finalised files and
-    names the others in ``unlisted_files``.
+    names the others in ``unlisted_files``. ``directory`` may also be one ``.mcap`` file.
 
     Raises
     ------
+    BagNotFoundError
+        Nothing at ``directory``.
     BagFormatError
-        A file ``metadata.yaml`` lists is not a finalised MCAP file.
+        A file ``metadata.yaml`` lists is missing, damaged (CRC, length, truncation: the
+        subclasses) or not a finalised MCAP file.
     """
-    directory = Path(directory)
-    if not directory.is_dir():
-        raise FileNotFoundError(f"bag directory {str(directory)!r} does not exist")
+    directory, single = resolve_bag(directory)
+    if single is not None:
+        verify(single)
+        stats = [inspect_finalized(single)]
+        return _summary_of(single, None, stats, ())
     document = load_metadata(directory)
+    if document is None and not list_data_files(directory):
+        raise BagFormatError(f"{directory}: not a bag (no metadata.yaml, no .mcap files)")
     info: Mapping[str, Any] = info_of(document) if document else {}
     listed = [PurePath(p).name for p in info.get("relative_file_paths") or []]
+    missing = [name for name in listed if not (directory / name).is_file()]
+    if missing:
+        raise BagFormatError(f"{directory}: listed files missing: {missing}")
+    for name in listed:
+        verify(directory / name)
     stats = [inspect_finalized(directory / name) for name in listed]
     unlisted = tuple(p.name for p in list_data_files(directory) if p.name not in set(listed))
+    return _summary_of(directory, document, stats, unlisted)
+
+
+def _summary_of(
+    directory: Path,
+    document: dict[str, Any] | None,
+    stats: list[FileStats],
+    unlisted: tuple[str, ...],
+) -> BagSummary:
+    info: Mapping[str, Any] = info_of(document) if document else {}
 
     declared = {t.name: t for t in topics_from_metadata(document)} if document else {}
     topics: dict[str, TopicSummary] = {}

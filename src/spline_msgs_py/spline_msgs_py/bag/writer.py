@@ -442,7 +442,11 @@ class BagWriter:
         path = self._directory / data_file_name(self._stem, self._index)
         stream = open(path, "xb")  # noqa: SIM115 - closed in _close_file
         fsync_directory(self._directory)
-        writer = Writer(stream, chunk_size=_CHUNK_SIZE, compression=self._compression)
+        # data-section CRC on: every byte of the file is then covered by a CRC (chunks, data
+        # section, summary), so any damage is detected before a message is used
+        writer = Writer(
+            stream, chunk_size=_CHUNK_SIZE, compression=self._compression, enable_data_crcs=True
+        )
         writer.start(profile="ros2", library=f"{WRITER_ID} ({LIBRARY_IDENTIFIER})")
         opened = FileEntry(data_file_name(self._stem, self._index), 0, 0, 0)
         writer.add_metadata(

@@ -1,7 +1,8 @@
 """Plant simulator node: ``ros2 run spline_plant plant_node --ros-args -p scenario:=NAME``.
 
 Publishes its description on ``/plant/description`` (latched, once), ``/plant/state`` (x and y
-at t = k dt) and ``/clock``, applies the latest
+at t = k dt; with measurement noise in the scenario's ``plant.noise``, the measured ones the
+controller sees, see :mod:`spline_plant.noise`) and ``/clock``, applies the latest
 ``/controller/command`` with zero-order hold (see :mod:`spline_plant.stepper` for the late-command
 and safe-command rules), publishes its counters on ``/diagnostics``, and exits when the run
 is over.
@@ -52,7 +53,8 @@ class PlantNode(runtime.Node):
         plant = pcfg.build()
         safe = safe_command_values(safe, plant.inputs.names)
         self.stepper = PlantStepper(plant, pcfg.initial_state(plant), StepperConfig(
-            scn.timing.dt, scn.timing.substeps, self.cfg.duration, self.cfg.command_timeout, tuple(safe)))
+            scn.timing.dt, scn.timing.substeps, self.cfg.duration, self.cfg.command_timeout, tuple(safe)),
+            pcfg.perturbations(plant, scn.timing.dt))
         self.layouts = layouts_for(plant)
         self.description_pub = publish_description(self, describe(plant, pcfg.model))
         self.rejects = Rejections(self)
@@ -83,7 +85,7 @@ class PlantNode(runtime.Node):
     def publish_sample(self) -> None:
         # x_k first (the controller waits for it), then /clock = t_k; both as CDR bytes
         st = self.stepper
-        data = encode_cdr(self.layouts.state, st.t, np.concatenate((st.x, st.output())))
+        data = encode_cdr(self.layouts.state, st.t, np.concatenate(st.measured()))
         now = time.monotonic()
         self.retry.sent(now)
         self.latency.record_sent(st.k, now)  # the first send of x_k only; a resend keeps its time

@@ -8,11 +8,12 @@ plant:
     alpha_trim_deg: 5.0           # alpha_deg = 5 + (180/pi) x[0]
     jet_u_trim: 8.0               # jet deflection at trim: mid of the reachable range at 5 deg
   x0: [0.0, 0.01, 0.01, 0.01, 0.001]   # seed x0 = [5 deg, 0.01, 0.01, 0.01, 0.001]
-reference:
-  type: sinusoids
-  order: 0
-  outputs:
-    - terms: [{amplitude: 3.7, omega: 1.0}]   # r(t) = 3.7 sin t (Sec 6.3.3), on every channel (reference_gains)
+reference:                        # tracked: all five states x -> x_m (outputs alpha, q, beta, p, r)
+  type: aircraft_reference_model  # x_m of (6.24), ZOH-matched, K shared with the controller
+  order: 1                        # rows [x_m, xdot_m]; the controller recovers r_vec = B^+ (xdot_m - A_m x_m)
+  command: {terms: [{amplitude: 3.7, omega: 1.0}]}   # r(t) = 3.7 sin t [deg] (Sec 6.3.3)
+  gains: [1.0, 1.0, 1.0]          # r_vec(t) = gains * r(t): the same r on every channel
+  x_m0: seed                      # [4 deg, 0.06, 0.05, 0.08, 0.009] -> alpha_m perturbation -1 deg
 controller:
   type: aircraft_jet_inverse
   params:
@@ -21,8 +22,6 @@ controller:
     epsilon: 20.0                # eps = 20 (Sec 6.3.3)
     rho: 0.001                   # seed: 0.00017; too thin a boundary layer at 1 kHz (docs)
     error_unit: deg              # s = e^T P B with e in deg, deg/s (the unit of the seed's numbers)
-    reference_gains: [1.0, 1.0, 1.0]
-    x_m0: seed                   # [4 deg, 0.06, 0.05, 0.08, 0.009] -> alpha_m perturbation -1 deg
     freeze: at_limit             # saturation rule (docs)
     spline:                      # grids (the seed gives none): docs/aircraft_control.md
       n_v: 8                     # N_hat(v, alpha): v in [v_min, 16] V^2, 8 intervals

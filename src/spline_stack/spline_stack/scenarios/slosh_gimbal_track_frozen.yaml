@@ -1,5 +1,5 @@
 name: slosh_gimbal_track_frozen
-description: "Frozen twin (adaptation off) of slosh_gimbal_track. Sec 5.2: reduced-order gimbal model (v_x(t) = a_x t), attitude hold theta_d = 0 from theta0 = 2 deg while v_z tracks 0.3 sin(0.2 t) m/s; sigma-modified spline laws with the u_j factor, tanh adaptive bounds, null-space allocation of (delta, F_T, M) (docs/slosh_control.md)."
+description: "Frozen twin (adaptation off) of slosh_gimbal_track. Sec 5.2: reduced-order gimbal model (v_x(t) = a_x t), v_z tracks 0.3 sin(0.2 t) m/s by pitching (tilt-free reference: theta_d' v_x = v_z_d' after 7.85 s) from theta0 = 2 deg, psi0 = 5 deg; sigma-modified spline laws with the u_j factor, tanh adaptive bounds, null-space allocation of (delta, F_T, M) (docs/slosh_control.md)."
 figures: ["Fig 5.7", "Fig 5.8", "Fig 5.9", "Fig 5.10", "Fig 5.11"]
 plant:
   model: slosh_gimbal           # reduced order (5.62)-(5.69); outputs v_z, theta, psi
@@ -33,9 +33,18 @@ controller:
           - &g {inputs: [psi], domain: [-0.25, 0.25], n: 2, k: 4, theta0: 2.08e-3, gamma: 0.01, lower: 5.0e-4, upper: 4.0e-3, sigma: 0.001}
           - {<<: *g, theta0: -3.75e-3, lower: -6.0e-3, upper: -1.0e-3}
         bound: {gamma: 1.0, epsilon: 0.05, sigma: 0.1, eta0: 0.0, upper: 0.5}
+        # Slosh damping (docs 4.7): s += a (psi - c_q v_z_d'). On s = 0 the lateral velocity follows
+        # -a psi at the slosh frequency, so the lateral acceleration ~ -a psi_dot damps the pendulum
+        # (an anti-sway crane's trolley); a = -1 m/s/rad moves the slosh pole from zeta = 0.078 to
+        # 0.30. tilt c_q = 0: the tilt-free reference demands no lateral acceleration after t0, so
+        # there is no quasi-static tilt to leave out (with the attitude-hold reference of docs 4.7
+        # it was -1/a_x = -0.2304 rad s^2/m; keeping it here would command a tilt, docs 4.8).
+        slosh_damping: {signal: psi, gain: -1.0, tilt: 0.0}
       - output: theta           # relative degree 2: s = e_dot + lam e  (departure from (5.88))
         lam: 1.0
-        k: 2.0
+        k: 6.0                  # error poles -1, -6: a stiff attitude loop keeps theta_dot v_x (which
+                                # grows to 260 m/s x theta_dot) out of v_z; k = 2 gave 7x the v_z error
+                                # once the slosh is damped (docs 4.7)
         accel_scale: 0.01
         f_hat: {inputs: [psi, psi_dot], axes: [{domain: [-0.25, 0.25], n: 4, k: 4}, {domain: [-0.6, 0.6], n: 3, k: 4}],
                 theta0: 0.0, gamma: 10.0, lower: -0.2, upper: 0.2, sigma: 0.001}
@@ -45,11 +54,14 @@ controller:
           - {<<: *g, theta0: 2.5e-3, lower: 1.0e-3, upper: 4.0e-3}
         bound: {gamma: 0.1, epsilon: 0.005, sigma: 0.1, eta0: 0.0, upper: 0.05}
 reference:
-  type: sinusoids
+  # Tilt-free manoeuvre (docs 4.8): v_z_d' is made by pitching, theta_d' v_x(t) = v_z_d', from
+  # t0 = pi/(2 omega) = 7.85 s (a zero of cos 0.2t: theta_d' is continuous); before t0 by lateral
+  # force. Once a_z,d = 0 the fuel has no quasi-static tilt to hang at. |theta_d| <= 0.53 deg.
+  type: slosh_tilt_free
   order: 2
   outputs:
     - terms: [{amplitude: 0.3, omega: 0.2}]   # v_z_d = 0.3 sin(0.2 t) m/s: a lateral velocity correction
-    - terms: []                               # theta_d = 0: attitude hold (cheap at any v_x; see docs)
-    - terms: []                               # psi_d = 0: reported, not tracked (rank 2 input, docs)
+    - pitch: {weight: 1.0, pitch_from: 0.0}   # theta_d = (A omega/a_x)(Ci(omega t) - Ci(omega t0)), t >= t0
+    - {terms: [], tracked: false}             # psi_d = 0: damped (v_z's slosh_damping), not tracked (rank 2 input, docs)
 timing: {dt: 0.01, duration: 60, substeps: 1}
 settle_time: 30

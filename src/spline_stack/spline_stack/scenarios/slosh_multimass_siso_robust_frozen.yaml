@@ -29,8 +29,8 @@ reference:
   type: sinusoids
   order: 4
   outputs:
-    - terms: []                                       # v_z: not controlled by the SISO design (reported only)
+    - {terms: [], tracked: false}                     # v_z: not controlled by the SISO design (reported only)
     - terms: [{amplitude: 2*pi/180, omega: 1.0}]      # theta_d = (2 pi/180) sin t, as slosh_siso_sin
-    - terms: []                                       # psi_1: reported only
+    - {terms: [], tracked: false}                     # psi_1: reported only
 timing: {dt: 0.01, duration: 60, substeps: 1}
 settle_time: 30

@@ -9,9 +9,10 @@ envelope (:class:`~.envelope.JetEnvelope`) is known actuator data.
 Control law, in the project's conventions (``e = x - x_m``, ``theta_tilde = theta_hat - theta*``;
 derivation in ``docs/aircraft_control.md``)::
 
+    x_m, xdot_m : the reference (6.24), sampled (ZOH-matched), rows of r (reference order 1)
+    r_vec     = B^+ (xdot_m - A_m x_m)      (exact: xdot_m = A_m x_m + B r_vec, B full column rank)
     u_d       = -K x + r_vec(t) + v_eta                                   (6.22)/(6.50)
     v_i       = clip(NI_hat_i(sat_i(u_d_i + u_trim), alpha), v_min, v_max)  (6.8)
-    x_m       : (6.24) xdot_m = A_m x_m + B r_vec, integrated here, sampled (ZOH-matched)
     s_i       = c e^T P B_i        P solves (6.33); c = error_scale (180/pi: e in deg)
     theta_N  += dt Gamma_N s_i (theta_s^T B_s) dB_N/dv                    (6.29), sign derived
     theta_s  += -dt Gamma_s s_i kappa_i B_s,
@@ -47,7 +48,6 @@ from spline_msgs_py.validate import finite_fields
 
 from ..base import ControllerBase, Tunable
 from .compensator import JetInverseCompensator
-from .reference_model import zoh_reference_model
 
 FloatArray = NDArray[np.float64]
 
@@ -73,10 +73,6 @@ class AircraftControlParams:
         State-feedback gain (LQR of Sec 6.3.2).
     P : array_like, shape (5, 5)
         Solution of (6.33), ``P A_m + A_m^T P = -Q`` (symmetric positive definite).
-    x_m0 : array_like, shape (5,)
-        Reference-model initial state (plant state convention).
-    reference_gains : array_like, shape (3,)
-        ``r_vec(t) = reference_gains * r(t)`` [deg], ``r(t)`` the scenario's scalar reference.
     jet_channels : sequence of int
         Inputs implemented by synthetic jets (the plant input is ``v`` [V^2] there).
     compensation : {"adaptive", "exact", "none"}
@@ -103,8 +99,6 @@ class AircraftControlParams:
     B: FloatArray
     K: FloatArray
     P: FloatArray
-    x_m0: FloatArray
-    reference_gains: FloatArray = dataclasses.field(default_factory=lambda: np.ones(3))
     jet_channels: tuple[int, ...] = ()
     compensation: Compensation = "adaptive"
     adapt: bool = True
@@ -131,13 +125,12 @@ class AircraftControlParams:
             return a
 
         mat("A", (5, 5))
-        mat("B", (5, 3))
+        if np.linalg.matrix_rank(mat("B", (5, 3))) < 3:
+            raise ValueError("B: must have full column rank 3 (r_vec is recovered from the reference model)")
         mat("K", (3, 5))
         P = mat("P", (5, 5))
         if not np.allclose(P, P.T, atol=1e-10) or np.linalg.eigvalsh(0.5 * (P + P.T)).min() <= 0:
             raise ValueError("P: must be symmetric positive definite")
-        mat("x_m0", (5,))
-        mat("reference_gains", (3,))
         try:
             chans = tuple(int(c) for c in self.jet_channels)
         except (TypeError, ValueError):
@@ -174,10 +167,12 @@ class AircraftJetController(ControllerBase):
     Notes
     -----
     ``update(t, dt, x, r)``: ``x`` shape (5,) in the plant's state convention, ``r`` shape
-    (1, order + 1) (only ``r[0, 0]`` [deg] is used). The command has shape (3,): ``v_i`` [V^2]
-    on jet channels (in ``[v_min, v_max]`` when compensated), ``u_i`` [deg] elsewhere. The
-    reference model ``x_m`` is integrated here (:func:`zoh_reference_model`) from ``x_m0`` at
-    the first sample; samples skipped by :meth:`update` are caught up with ``r`` held.
+    (5, order + 1) with ``order >= 1``: row ``i`` is ``[x_m_i(t), xdot_m_i(t), ...]``, the
+    reference model (6.24) at the sample (``reference.type: aircraft_reference_model``,
+    :class:`spline_controller.references.ReferenceModel`). The controller keeps no reference
+    state of its own; ``r_vec = B^+ (xdot_m - A_m x_m)`` with ``A_m = A - B K``. The command
+    has shape (3,): ``v_i`` [V^2] on jet channels (in ``[v_min, v_max]`` when compensated),
+    ``u_i`` [deg] elsewhere.
 
     Tunable gains (:meth:`~..base.ControllerBase.set_tunable`): with ``v_eta`` on compensated
     channels, ``epsilon`` (``>= 0``) and ``rho`` (``> 0``) of (6.47); with adaptive compensation
@@ -207,10 +202,10 @@ class AircraftJetController(ControllerBase):
         self.exact_inverse = exact_inverse
         self._A, self._B, self._K = np.array(p.A), np.array(p.B), np.array(p.K)
         self._Kl = self._K.tolist()
+        self._Aml = (self._A - self._B @ self._K).tolist()
+        self._Bpl = np.linalg.pinv(self._B).tolist()
         PB = (p.P @ p.B) * p.error_scale
         self._PBcols = [PB[:, i].tolist() for i in range(3)]
-        self._gains = [float(g) for g in p.reference_gains]
-        self._zoh: dict[float, tuple[list[list[float]], list[list[float]], FloatArray, FloatArray]] = {}
         self._use_veta = p.v_eta and p.compensation != "none"
         super().__init__(n_inputs=3)
 
@@ -237,9 +232,7 @@ class AircraftJetController(ControllerBase):
 
     # -- state -----------------------------------------------------------------------------
     def reset_state(self) -> None:
-        self._xm = [float(v) for v in self.params.x_m0]
-        self._t_m: float | None = None
-        self._r_last = [0.0, 0.0, 0.0]
+        self._xm = [math.nan] * 5
         for c in self.compensators.values():
             c.reset()
         self._last: dict[str, float] = {}
@@ -248,45 +241,20 @@ class AircraftJetController(ControllerBase):
 
     @property
     def x_m(self) -> FloatArray:
-        """Reference-model state at the last sample, shape (5,)."""
+        """Reference-model state of the last sample (NaN before the first), shape (5,)."""
         return np.array(self._xm)
+
+    def estimates(self) -> dict[str, FloatArray]:
+        """Coefficients of ``N_hat`` and ``NI_hat`` per jet channel while adapting (else none)."""
+        if not self.params.adapt:
+            return {}
+        return {f"{INPUT_NAMES[i]}.{nm}": a.theta for i, c in sorted(self.compensators.items())
+                for nm, a in (("n_hat", c.n_hat), ("ni_hat", c.ni_hat))}
 
     def diagnostics(self) -> dict[str, int]:
         d = super().diagnostics()
         d.update(self.counters_extra)
         return d
-
-    def _zoh_matrices(self, dt: float):
-        m = self._zoh.get(dt)
-        if m is None:
-            Phi, Gam = zoh_reference_model(self._A, self._B, self._K, dt)
-            m = self._zoh[dt] = (Phi.tolist(), Gam.tolist(), Phi, Gam)
-        return m
-
-    def _advance_reference_model(self, t: float, dt: float) -> None:
-        """Bring ``x_m`` to time ``t``, one period at a time, holding the last ``r_vec``."""
-        if self._t_m is None:
-            self._t_m = t
-            return
-        if not (dt > 0 and math.isfinite(dt)):
-            return
-        n = int(round((t - self._t_m) / dt))
-        if n <= 0:
-            return
-        Phil, Gaml, Phi, Gam = self._zoh_matrices(dt)
-        xm, r = self._xm, self._r_last
-        if n == 1:
-            self._xm = [Phil[i][0] * xm[0] + Phil[i][1] * xm[1] + Phil[i][2] * xm[2] + Phil[i][3] * xm[3]
-                        + Phil[i][4] * xm[4] + Gaml[i][0] * r[0] + Gaml[i][1] * r[1] + Gaml[i][2] * r[2]
-                        for i in range(5)]
-        else:  # samples were skipped: exact n-step propagation with r held
-            M = np.eye(6)
-            M[:5, :5] = Phi
-            M[:5, 5] = Gam @ np.array(r)
-            z = np.linalg.matrix_power(M, min(n, 10**9)) @ np.append(np.array(xm), 1.0)
-            if np.all(np.isfinite(z)):
-                self._xm = z[:5].tolist()
-        self._t_m += n * dt
 
     def alpha_deg(self, x: ArrayLike) -> float:
         """Angle of attack the jets see [deg] (not clamped)."""
@@ -295,13 +263,18 @@ class AircraftJetController(ControllerBase):
     # -- law -------------------------------------------------------------------------------
     def compute(self, t: float, dt: float, x: FloatArray, r: FloatArray) -> FloatArray:
         p = self.params
-        self._advance_reference_model(t, dt)
+        if r.shape[0] != 5 or r.shape[1] < 2:
+            raise ValueError(f"r: expected the reference model's x_m and xdot_m, shape (5, >= 2), got {r.shape}")
         xl = x.tolist()
-        xm = self._xm
+        rl = r.tolist()
+        xm = self._xm = [rl[0][0], rl[1][0], rl[2][0], rl[3][0], rl[4][0]]
+        Am = self._Aml
+        d = [rl[i][1] - (Am[i][0] * xm[0] + Am[i][1] * xm[1] + Am[i][2] * xm[2] + Am[i][3] * xm[3]
+                         + Am[i][4] * xm[4]) for i in range(5)]  # B r_vec
+        Bp = self._Bpl
+        r_vec = [Bp[i][0] * d[0] + Bp[i][1] * d[1] + Bp[i][2] * d[2] + Bp[i][3] * d[3] + Bp[i][4] * d[4]
+                 for i in range(3)]
         e = [xl[0] - xm[0], xl[1] - xm[1], xl[2] - xm[2], xl[3] - xm[3], xl[4] - xm[4]]
-        r0 = float(r[0, 0])
-        g = self._gains
-        r_vec = [g[0] * r0, g[1] * r0, g[2] * r0]
         K = self._Kl
         u_d = [r_vec[i] - (K[i][0] * xl[0] + K[i][1] * xl[1] + K[i][2] * xl[2] + K[i][3] * xl[3] + K[i][4] * xl[4])
                for i in range(3)]
@@ -359,15 +332,15 @@ class AircraftJetController(ControllerBase):
             log[f"v_eta_{nm}"] = v_eta
             log[f"s_{nm}"] = s
         log["u_d_delta_e"], log["u_d_delta_a"], log["u_d_delta_r"] = u_d
-        if r_vec[0] - r_vec[0] == 0.0 and r_vec[1] - r_vec[1] == 0.0 and r_vec[2] - r_vec[2] == 0.0:
-            self._r_last = r_vec
+        log["r_vec_delta_e"], log["r_vec_delta_a"], log["r_vec_delta_r"] = r_vec
         return np.array(out)
 
     def log(self) -> dict[str, float]:
         """Signals of the last sample (all floats).
 
         ``x_m_<state>`` (reference model at the sample time), ``e_norm`` (``||x - x_m||``),
-        ``alpha_deg``, ``u_d_<input>`` (desired deflection incl. ``v_eta`` [deg]); per jet
+        ``alpha_deg``, ``r_vec_<input>`` (the command recovered from the reference [deg]),
+        ``u_d_<input>`` (desired deflection incl. ``v_eta`` [deg]); per jet
         channel ``v_eta_<input>``, ``s_<input>`` (``c e^T P B_i``); per exact/adaptive channel
         ``sat_<input>`` (-1/0/+1); per adaptive channel ``u_hat_<input>``
         (``N_hat(v, alpha) - u_trim`` [deg]), ``slope_<input>`` (``dN_hat/dv``),

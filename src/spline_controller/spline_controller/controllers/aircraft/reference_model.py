@@ -4,7 +4,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
@@ -43,6 +42,8 @@ def zoh_reference_model(A: ArrayLike, B: ArrayLike, K: ArrayLike, dt: float) -> 
     M = np.zeros((n + m, n + m))
     M[:n, :n] = A * dt
     M[:n, n:] = B * dt
+    import scipy.linalg  # noqa: PLC0415 - deferred: the scalar and slosh scenarios never need it
+
     E = scipy.linalg.expm(M)
     Ad, Bd = E[:n, :n], E[:n, n:]
     return Ad - Bd @ K, Bd

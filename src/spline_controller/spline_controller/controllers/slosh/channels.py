@@ -74,6 +74,21 @@ class SlidingChannel:
         read as ``sum_j eta_gg_ij sgn(s_i)`` and smoothed).
     epsilon : float
         tanh width of the ``robust_gain`` term [unit of s], ``> 0``.
+    damp_signal : int or None
+        Feature index of a damped signal ``q`` (the slosh angle ``psi``) that must have relative
+        degree >= 2 (its rate ``q'`` is a measured signal that no input reaches); ``None``: off.
+    damp_rate : int or None
+        Feature index of ``q'`` (``psi_dot``); required with ``damp_signal``.
+    damp_gain : float
+        ``a`` in ``s = ... + a chi`` [unit of s per unit of q].
+    damp_tilt : float
+        ``c_q`` [unit of q per unit of y_d'] of the feedforward tilt: ``chi = q - c_q y_d'`` (the
+        quasi-static slosh angle the reference's own rate demands, e.g. ``psi = -a_z / a_x``
+        for ``y = v_z``); 0: ``chi = q``. Needs ``y_d`` to order 2 (``y_d'`` and ``y_d''``).
+
+    With ``damp_signal`` the sliding variable gets the term ``a chi`` and the demand ``W`` the
+    term ``-a chi'``, ``chi' = q' - c_q y_d''``: no input enters it, so the channel's rows
+    ``f_i, g_ij`` and its Lyapunov argument are unchanged (``docs/slosh_control.md`` section 4.7).
     """
 
     name: str
@@ -87,9 +102,19 @@ class SlidingChannel:
     kinematic: bool = False
     robust_gain: float = 0.0
     epsilon: float = 0.01
+    damp_signal: int | None = None
+    damp_rate: int | None = None
+    damp_gain: float = 0.0
+    damp_tilt: float = 0.0
 
     def __post_init__(self) -> None:
-        finite_fields(self, ("lam", "c_int", "k", "accel_scale", "robust_gain", "epsilon"))
+        finite_fields(self, ("lam", "c_int", "k", "accel_scale", "robust_gain", "epsilon", "damp_gain",
+                             "damp_tilt"))
+        if self.damp_signal is not None:
+            if self.damp_rate is None:
+                raise ValueError("damp_rate: the damped signal needs its rate feature")
+            if self.damp_signal == self.output:
+                raise ValueError("damp_signal: must differ from the channel's own output")
         if self.k <= 0:
             raise ValueError(f"k: must be > 0, got {self.k}")
         if self.accel_scale <= 0:
@@ -107,3 +132,8 @@ class SlidingChannel:
     @property
     def relative_degree(self) -> int:
         return 1 if self.rate is None else 2
+
+    @property
+    def damped(self) -> bool:
+        """The channel carries a slosh-damping term ``a chi`` (``damp_signal`` set, ``a != 0``)."""
+        return self.damp_signal is not None and self.damp_gain != 0.0

@@ -16,11 +16,13 @@ Design, per tracked channel ``i`` with relative degree ``r_i``::
 
     r_i = 1 (v_z):    s_i = e_i + c_i int(e_i)                       (5.88)
     r_i = 2 (theta):  s_i = e_i' + lam_i e_i + c_i int(e_i)           (departure: (5.88) has r = 1)
+    optional slosh damping (both):  s_i += a_i chi_i,  chi_i = psi - cq_i y_d,i'   (docs 4.7)
 
     y_i^(r_i) = f_i(x) + sum_j g_ij(x) v_j                           (v: the controller's inputs)
     f_hat_i = f_known_i + theta_fi^T B_fi(z),   g_hat_ij = theta_gij^T B_gij(z)
     W_i = -f_hat_i - eta_hat_i tanh(s_i/eps_i) - kappa_i tanh(s_i/eps_i)
           + y_d,i^(r_i) - (lam_i e_i' + c_i e_i) - k_i s_i           (r = 1: - c_i e_i only)
+          - a_i chi_i',  chi_i' = psi_dot - cq_i y_d,i''     (measured: no input enters it)
 
 and the command solves ``G_hat v = W`` for the tracked rows by weighted minimum norm (allocation
 below). Then ``s_i' = -k_i s_i - theta_fi_tilde^T B_fi - sum_j theta_gij_tilde^T B_gij v_j + (approx.
@@ -150,6 +152,8 @@ class SlidingSplineController(ControllerBase):
                 raise ValueError(f"channels: {ch.name}: feature index out of range")
             if ch.ref_row < 0:
                 raise ValueError(f"channels: {ch.name}: ref_row must be >= 0")
+            if ch.damp_signal is not None and not (0 <= ch.damp_signal < nf and 0 <= ch.damp_rate < nf):  # type: ignore[operator]
+                raise ValueError(f"channels: {ch.name}: damp_signal / damp_rate feature index out of range")
         if len(f_hat) != nc or len(f_inputs) != nc:
             raise ValueError(f"f_hat, f_inputs: need one per channel ({nc})")
         if len(g_hat) != nc or len(g_inputs) != nc:
@@ -367,6 +371,7 @@ class SlidingSplineController(ControllerBase):
         self._mu = 0.0
         self._v = [0.0] * self.n_virtual
         self._wn = [0.0] * len(self.channels)
+        self._chi = [0.0] * nc
         self.counters.update({"singular_allocation": 0, "saturated": 0, "adapt_skipped": 0})
 
     # ------------------------------------------------------------------ evaluation helpers
@@ -446,6 +451,17 @@ class SlidingSplineController(ControllerBase):
                 ed = z[ch.rate] - ri[1]
                 s = ed + ch.lam * e + ch.c_int * self._int[i]
                 W = ri[2] - ch.lam * ed - ch.c_int * e
+            if ch.damped:
+                # slosh damping: s += a chi, s' += a chi' with chi = psi - c_q y_d' (the measured
+                # psi_dot and the reference's derivatives: no input enters chi')
+                chi = z[ch.damp_signal]  # type: ignore[index]
+                chid = z[ch.damp_rate]  # type: ignore[index]
+                if ch.damp_tilt:  # needs y_d'' (reference order 2, checked by the builder)
+                    chi -= ch.damp_tilt * ri[1]
+                    chid -= ch.damp_tilt * ri[2]
+                s += ch.damp_gain * chi
+                W -= ch.damp_gain * chid
+                self._chi[i] = chi
             m = self._fm[i]
             fh = vals[m] if m >= 0 else self._fconst[i]
             if ch.kinematic:
@@ -538,6 +554,7 @@ class SlidingSplineController(ControllerBase):
     def log(self) -> dict[str, float]:
         out = {f"s_{ch.name}": s for ch, s in zip(self.channels, self._s)}
         out.update({f"fhat_{ch.name}": f for ch, f in zip(self.channels, self._fh)})
+        out.update({f"chi_{ch.name}": c for ch, c in zip(self.channels, self._chi) if ch.damped})
         for ch, b in zip(self.channels, self.bounds):
             if b is not None:
                 out[f"eta_{ch.name}"] = b.value

@@ -11,6 +11,8 @@ Units (the seed gives none; this is our reading, see ``docs/aircraft.md``)
   plots alpha in rad). ``alpha_state_unit="deg"`` relabels the angles [deg] and rates [deg/s]
   (``A`` is unit-homogeneous, so only the meaning of ``B`` changes); it is the literal reading of
   the seed's ``x0 = [5, ...]``.
+- Outputs: the five states themselves (``y = x``, same names and units): the design of
+  Sec 6.3.2 makes the whole state follow the reference model's, ``x -> x_m``.
 - Inputs ``delta_e, delta_a, delta_r`` [deg]: inferred from ``B``, whose entries are ~1/57.3 of
   typical per-radian control derivatives (``M_delta_e = -0.0161`` vs about ``-0.92`` per rad),
   and consistent with the synthetic jet's deflection range ``u in [0, 25]``.
@@ -188,7 +190,7 @@ class AircraftLinear(ControlAffinePlant):
         names = tuple(f"v_{n}" if i in p.jet_channels else n for i, n in enumerate(_INPUT_NAMES))
         units = tuple("V^2" if i in p.jet_channels else "deg" for i in range(3))
         self.inputs = Signals(names, units)
-        self.outputs = Signals(("alpha",), (ang,))
+        self.outputs = Signals(_STATE_NAMES, (ang, rate, ang, rate, rate))
         self._At = np.ascontiguousarray(self.A.T)
         self._Bt = np.ascontiguousarray(self.B.T)
 
@@ -245,8 +247,8 @@ class AircraftLinear(ControlAffinePlant):
         return x @ self._At + u @ self._Bt
 
     def output(self, x: FloatArray) -> FloatArray:
-        """``y = alpha`` (the perturbation state ``x[0]``), shape (1,)."""
-        return np.array([x[0]], dtype=float)
+        """``y = x``: the five states, the signals the Ch 6 design tracks (``x -> x_m``), shape (5,)."""
+        return np.array(x, dtype=float)
 
 
 def make_aircraft_linear(**params: Any) -> AircraftLinear:
