@@ -60,6 +60,24 @@ def test_a_missing_path_and_bad_yaml_are_clear_errors(tmp_path: Path) -> None:
         load_document(str(bad))
 
 
+def test_a_non_utf8_or_deeply_nested_file_is_one_line_and_exit_code_2(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    latin = tmp_path / "latin.yaml"
+    latin.write_bytes(yaml.safe_dump({**MINIMAL, "description": "x"}).encode().replace(b"x", b"\xe9", 1))
+    deep = tmp_path / "deep.yaml"
+    deep.write_text("name: deep\ndescription: " + "[" * 50_000 + "]" * 50_000 + "\n")
+    for path, problem in ((latin, "not UTF-8 text"), (deep, "nested too deeply")):
+        with pytest.raises(ScenarioError, match=problem) as err:
+            load_document(str(path))
+        assert err.value.field == "<file>" and str(path) in str(err.value)
+        p = subprocess.run([sys.executable, "-m", "spline_stack.cli", "simulate", str(path), "--quiet",
+                            "--out", str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+        assert p.returncode == 2, p.stderr
+        assert p.stderr.count("\n") == 1 and problem in p.stderr and "Traceback" not in p.stderr
+
+
 def test_shared_sections_are_typed_and_owned_sections_are_copies() -> None:
     doc = parse_document(copy.deepcopy(MINIMAL))
     assert doc.timing is not None and doc.realtime is not None

@@ -9,6 +9,7 @@ from pathlib import Path
 from spline_msgs_py.bag.errors import BagError
 
 from .scenario import ScenarioError, list_scenarios, load_scenario
+from .errors import StackError
 from .sweep.spec import SweepSpecError
 
 __all__ = ["main"]
@@ -143,6 +144,8 @@ def _cmd_figures(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="spline-stack", description=__doc__)
+    p.add_argument("--debug", action="store_true",
+                   help="show the traceback of an expected error (bad input, a failed run) instead of one line")
     sub = p.add_subparsers(dest="command", required=True)
     s = sub.add_parser("scenarios", help="list the shipped scenarios")
     s.set_defaults(func=_cmd_scenarios)
@@ -212,20 +215,27 @@ _EXTRA_COMMANDS: list = []
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one command. Expected errors (bad input: exit 2; a failed run or read: exit 1) are one
+    line on stderr, or their traceback with ``--debug``; anything else is a bug and shows its
+    traceback."""
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except SweepSpecError as exc:
-        print(f"spline-stack: sweep spec error: {exc}", file=sys.stderr)
-        return 2
-    except ScenarioError as exc:
-        print(f"spline-stack: scenario error: {exc}", file=sys.stderr)
-        return 2
-    except BagError as exc:  # a missing, damaged or foreign bag: one line, no traceback
-        from spline_msgs_py.bag.cli import error_line
+    except (ScenarioError, BagError, StackError) as exc:
+        if args.debug:
+            raise
+        if isinstance(exc, SweepSpecError):
+            line, code = f"sweep spec error: {exc}", 2
+        elif isinstance(exc, ScenarioError):
+            line, code = f"scenario error: {exc}", 2
+        elif isinstance(exc, BagError):  # a missing, damaged or foreign bag
+            from spline_msgs_py.bag.cli import error_line
 
-        print(f"spline-stack: {error_line(exc)}", file=sys.stderr)
-        return exc.exit_code
+            line, code = error_line(exc), exc.exit_code
+        else:
+            line, code = str(exc), 2 if isinstance(exc, ValueError) else 1
+        print(f"spline-stack: {line}", file=sys.stderr)
+        return code
     except KeyboardInterrupt:
         return 130
 

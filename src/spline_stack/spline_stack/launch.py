@@ -47,6 +47,7 @@ from pathlib import Path
 from spline_msgs_py.msg._backend import BACKENDS, backend_for
 
 from .errors import StackError
+from .launch_support import BagPathError
 
 __all__ = ["LaunchError", "NodeProcess", "launch", "node_command", "node_backends", "describe_exit"]
 
@@ -213,7 +214,8 @@ def launch(
         bag = Path("bags") / f"{scn.name}_{mode}_{time.strftime('%Y%m%d_%H%M%S')}"
     bag = Path(bag)
     if bag.exists():
-        raise LaunchError(f"bag: {bag} already exists")
+        raise BagPathError(f"bag: {bag} already exists; nothing was overwritten. Pass a new --bag, or none "
+                           "for a fresh bags/NAME_MODE_TIME")
     if log_dir is None:
         log_dir = bag.parent / f".{bag.name}.logs"
     log_dir.mkdir(parents=True, exist_ok=True)

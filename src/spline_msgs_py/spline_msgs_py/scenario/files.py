@@ -74,12 +74,17 @@ def scenario_path(name_or_path: str, extra: Iterable[str | os.PathLike[str]] = (
 
 
 def read_yaml(path: Path) -> Any:
-    """The parsed YAML of a scenario file; a clear error for unreadable or invalid YAML."""
+    """The parsed YAML of a scenario file; one clear error for a file that cannot be read, is not
+    UTF-8, is not YAML, or nests deeper than the parser's recursion limit."""
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ScenarioError("<file>", f"{path}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError("<file>", f"{path}: not UTF-8 text (byte {exc.start}: {exc.reason})") from None
     try:
         return yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise ScenarioError("<file>", f"{path}: not valid YAML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError("<file>", f"{path}: nested too deeply to be a scenario") from None
