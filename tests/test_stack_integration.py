@@ -227,7 +227,10 @@ def _bad_messages_run(launcher, bag, scn, lay, kind):
     A = A[np.sort(first)]
     assert len(A) > plant_steps > 100
     ref = run_scenario(scn.replace(duration=round((len(A) - 1) * scn.dt, 6)))
-    assert np.max(np.abs(A[:, 1] - ref.x[:, 0])) <= 1e-9
+    diff = np.abs(A[:, 1] - ref.x[:, 0])
+    assert np.max(diff) <= 1e-9, (
+        f"first sample off the in-process run: t = {A[int(np.argmax(diff > 1e-9)), 0]:.3f} s; plant counters at the "
+        f"last status: { {k: v for k, v in seen['plant'].items() if 'safe' in k or 'retr' in k or 'miss' in k} }")
 
 
 def test_plant_applies_safe_command_when_controller_dies_and_resumes_with_a_new_one(tmp_path):

@@ -22,6 +22,8 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from spline_msgs_py.validate import MAX_ORDER, check_coefficients
+
 from ._kernels import cox_de_boor_py, locate_py
 
 FloatArray = NDArray[np.float64]
@@ -70,6 +72,8 @@ def cardinal_bspline(x: ArrayLike, k: int) -> FloatArray:
 def _check_order(k: int) -> int:
     if isinstance(k, bool) or int(k) != k or k < 1:
         raise ValueError(f"k: order must be an integer >= 1, got {k!r}")
+    if k > MAX_ORDER:
+        raise ValueError(f"k: order must be <= {MAX_ORDER}, got {k!r}")
     return int(k)
 
 
@@ -127,7 +131,7 @@ class UniformBSplineBasis:
         self.b = b
         self.n = int(n)
         self.k = _check_order(k)
-        self.size = self.n + self.k - 1
+        self.size = check_coefficients("n", self.n + self.k - 1)  # before anything is allocated
         self.scale = self.n / (b - a)
 
     def __repr__(self) -> str:
@@ -216,7 +220,9 @@ class TensorBSplineBasis:
         self.bases = bases
         self.d = len(bases)
         self.shape = tuple(bb.size for bb in bases)
-        self.size = int(np.prod(self.shape))
+        # Python integers (np.prod wraps around): the tensor product and its k_1 x ... x k_d block
+        self.size = check_coefficients("axes", math.prod(self.shape))
+        check_coefficients("axes (k_1 x ... x k_d)", math.prod(bb.k for bb in bases))
         self.strides = tuple(int(np.prod(self.shape[i + 1 :])) for i in range(self.d))
         # Offsets of the k_1 x ... x k_d block relative to its first flat index.
         grids = np.meshgrid(*[np.arange(bb.k) for bb in bases], indexing="ij")

@@ -16,6 +16,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from spline_msgs_py.scenario import integer
+from spline_msgs_py.validate import MAX_ORDER
 from .errors import ControllerConfigError
 
 __all__ = ["ReferenceConfig", "ControllerConfig", "BuildContext"]
@@ -41,7 +42,7 @@ class ReferenceConfig:
     @classmethod
     def parse(cls, spec: Any, field: str = "reference") -> ReferenceConfig:
         kind, body = _type_and_body(spec, field)
-        order = integer(body.get("order", 2), f"{field}.order", nonneg=True)
+        order = integer(body.get("order", 2), f"{field}.order", nonneg=True, maximum=MAX_ORDER)  # derivatives given
         return cls(kind, order, body)
 
 

@@ -81,6 +81,19 @@ class NoiseSpec:
         return SignalNoise(self.kind, size, self.seed, self.omega, self.phase, stream)
 
 
+def _check_magnitudes(value: Any, field: str) -> None:
+    """Every number in ``value`` (nested mappings and lists) passes :func:`number`, naming its path;
+    the model's own checks (when it is built) come after."""
+    if isinstance(value, Mapping):
+        for k, v in value.items():
+            _check_magnitudes(v, f"{field}.{k}")
+    elif isinstance(value, (list, tuple)):
+        for i, v in enumerate(value):
+            _check_magnitudes(v, f"{field}[{i}]")
+    elif isinstance(value, (int, float)) and not isinstance(value, bool):
+        number(value, field)
+
+
 @dataclasses.dataclass(frozen=True)
 class PlantConfig:
     """``model`` (a name of :data:`spline_plant.models.MODELS`), ``params`` (keyword arguments of
@@ -95,12 +108,15 @@ class PlantConfig:
 
     @classmethod
     def parse(cls, spec: Any, field: str = "plant") -> PlantConfig:
+        """Check the section (every number of ``params`` finite and of a sane magnitude, see
+        :func:`spline_msgs_py.scenario.number`; the model checks the rest when it is built)."""
         check_keys(spec, {"model", "params", "x0", "noise", "disturbance"}, field)
         if "model" not in spec:
             raise PlantConfigError(f"{field}.model", "missing")
         params = spec.get("params") or {}
         if not isinstance(params, Mapping):
             raise PlantConfigError(f"{field}.params", "expected a mapping")
+        _check_magnitudes(params, f"{field}.params")
         x0 = spec.get("x0")
         signals: dict[str, NoiseSpec | None] = {}
         for key, sub in (("noise", "state"), ("disturbance", "input")):
@@ -130,8 +146,9 @@ class PlantConfig:
             return make_model(self.model, **copy.deepcopy(dict(self.params)))
         except ScenarioError:
             raise
-        except ValueError as exc:
-            raise PlantConfigError(field, str(exc)) from None
+        except (ValueError, ArithmeticError) as exc:  # ArithmeticError: parameters too far apart to combine
+            problem = str(exc) if isinstance(exc, ValueError) else f"out of range ({exc})"
+            raise PlantConfigError(field, problem) from None
 
     def initial_state(self, plant: ControlAffinePlant, field: str = "plant") -> np.ndarray:
         if self.x0 is None:

@@ -180,13 +180,21 @@ class StartGate:
         Node names that must be among the subscribers of ``/plant/state`` (so that another
         subscriber, a ``ros2 topic echo``, cannot stand in for the recorder).
     timeout : float
-        Seconds to wait at most.
+        Seconds to wait at most (finite and >= 0: the ``startup_timeout`` parameter; 0: start
+        only if the peers are there at the first poll).
     now : float
         The time the wait starts.
+
+    Raises
+    ------
+    ValueError
+        ``timeout`` not finite or negative (names ``startup_timeout``).
     """
 
     def __init__(self, subscribers: int, command_publishers: int, nodes: tuple[str, ...], timeout: float,
                  now: float) -> None:
+        if not (np.isfinite(timeout) and timeout >= 0):
+            raise ValueError(f"startup_timeout: must be finite and >= 0 [s], got {timeout}")
         self.subscribers, self.command_publishers, self.nodes = subscribers, command_publishers, tuple(nodes)
         self.deadline = now + timeout
         self.timeout = timeout

@@ -3,10 +3,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
 from spline_msgs_py.bag.errors import BagError
+from spline_msgs_py.validate import DEFAULT_MAX_SAMPLES, MAX_SAMPLES_ENV
 
 from .scenario import ScenarioError, list_scenarios, load_scenario
 from .errors import StackError
@@ -41,8 +43,9 @@ def _cmd_launch(args: argparse.Namespace) -> int:
                  backend=args.backend)
     print(json.dumps(res, indent=2))
     codes = ", ".join(f"{name} {describe_exit(rc)}" for name, rc in res["returncodes"].items())
-    if res["failed"]:
-        print(f"spline-stack: launch failed: {codes}", file=sys.stderr)
+    if res["failed"]:  # every node that failed or was killed, and why (its own error line, if any)
+        why = "; ".join(f"{name}: {reason}" for name, reason in res["failed"].items())
+        print(f"spline-stack: launch failed: {why} ({codes})", file=sys.stderr)
         return 1
     if res["plant"] is None or res["recorder"] is None:
         if res["interrupted"]:
@@ -142,6 +145,18 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     return 1 if summary["failed"] else 0
 
 
+def _positive_int(text: str) -> int:
+    if not text.strip().isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return int(text)
+
+
+def _add_max_samples(s: argparse.ArgumentParser) -> None:
+    s.add_argument("--max-samples", type=_positive_int, default=None, metavar="N",
+                   help=f"refuse runs of more than N samples (default {DEFAULT_MAX_SAMPLES}, or ${MAX_SAMPLES_ENV}; "
+                   "passed on to the nodes and workers)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="spline-stack", description=__doc__)
     p.add_argument("--debug", action="store_true",
@@ -153,6 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("scenario", metavar="NAME_OR_PATH")
     s.add_argument("--out", metavar="DIR", help="output folder (default out/NAME)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_max_samples(s)
     s.set_defaults(func=_cmd_simulate)
     s = sub.add_parser("launch", help="run a scenario as plant/controller/reference processes + recorder")
     s.add_argument("scenario", metavar="NAME_OR_PATH")
@@ -164,6 +180,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="SCHED_FIFO priority for the loop nodes (root or CAP_SYS_NICE; 0 = normal scheduling)")
     s.add_argument("--backend", choices=("rclpy", "cyclone"), default=None,
                    help="middleware of every node (default: rclpy where importable, else the Cyclone adapter)")
+    _add_max_samples(s)
     s.set_defaults(func=_cmd_launch)
     s = sub.add_parser("analyze", help="metrics.json and plots from a recording (same fields as simulate)")
     s.add_argument("bag", metavar="BAG")
@@ -199,6 +216,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--resume", action="store_true", help="skip the runs already in DIR/runs.csv")
     s.add_argument("--no-plots", action="store_true", help="write runs.csv and summary.json only")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_max_samples(s)
     s.set_defaults(func=_cmd_sweep)
     s = sub.add_parser("figures", help="regenerate the seed's figures by number (fig_6_9.png, ...) and index.html")
     s.add_argument("--out", metavar="DIR", required=True, help="output folder")
@@ -219,6 +237,8 @@ def main(argv: list[str] | None = None) -> int:
     line on stderr, or their traceback with ``--debug``; anything else is a bug and shows its
     traceback."""
     args = build_parser().parse_args(argv)
+    if getattr(args, "max_samples", None) is not None:  # the environment reaches the nodes and workers
+        os.environ[MAX_SAMPLES_ENV] = str(args.max_samples)
     try:
         return int(args.func(args) or 0)
     except (ScenarioError, BagError, StackError) as exc:

@@ -15,11 +15,21 @@ Start order, each step gated on an event rather than a delay:
    subscribers by name, cannot start the run before the whole loop is connected.
 
 The plant exits at the end of the run; the launcher then stops the controller and reference
-(SIGINT), and the recorder last, which finalises the bag. SIGINT to the launcher does the same
-at once. A ROS 2 machine can use ``launch/stack.launch.py`` instead (``ros2 bag record -s mcap``).
+(SIGINT), and the recorder last, which finalises the bag. SIGINT, SIGTERM or SIGHUP to the
+launcher does the same at once (also during start-up). A ROS 2 machine can use
+``launch/stack.launch.py`` instead (``ros2 bag record -s mcap``).
 
-Every node's exit code is reported (``returncodes``); ``failed`` lists each node that exited
-non-zero or was killed by a signal, and the command line exits 1 if any did.
+Supervision: the nodes run in their own session (a Ctrl-C in the terminal reaches only the
+launcher, which stops them in order), and each gets the launcher's pid in
+``SPLINE_STACK_SUPERVISOR_PID``: if the launcher dies anyhow (kill -9 included), each node stops
+as on SIGINT within a fraction of a second (:mod:`spline_msgs_py.runtime.supervision`), and the
+recorder finalises the bag. The nodes are started from the calling (main) thread, whose exit is
+what the kernel's parent-death signal follows.
+
+Every node's exit code is reported (``returncodes``); ``failed`` maps each node that exited
+non-zero, was killed by a signal, or reported an ``"error"`` in its final JSON line, to why
+(``"killed by SIGKILL"``, ``"exit 1: disk full at t = 33.2 s"``), and the command line exits 1
+if any did. A node that ends while the run goes on is reported on stderr at once.
 
 ``backend`` picks the middleware of every node (``"rclpy"``, the default where rclpy is
 importable, or ``"cyclone"``, the project's adapter), or of each node separately
@@ -45,11 +55,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from spline_msgs_py.msg._backend import BACKENDS, backend_for
+from spline_msgs_py.runtime.supervision import SUPERVISOR_ENV
 
 from .errors import StackError
 from .launch_support import BagPathError
 
-__all__ = ["LaunchError", "NodeProcess", "launch", "node_command", "node_backends", "describe_exit"]
+__all__ = ["LaunchError", "NodeProcess", "launch", "node_command", "node_backends", "describe_exit",
+           "STOP_SIGNALS"]
+
+#: Signals the launcher turns into an orderly stop (as SIGINT).
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 NODE_MODULES = {
     "plant": "spline_plant.nodes.plant_node",
@@ -61,6 +76,10 @@ NODE_MODULES = {
 
 class LaunchError(StackError, RuntimeError):
     pass
+
+
+class _Interrupted(StackError):
+    """A stop signal arrived while the launcher waited for a start-up event."""
 
 
 def node_backends(backend: "str | Mapping[str, str] | None") -> dict[str, str | None]:
@@ -113,6 +132,7 @@ class NodeProcess:
     proc: subprocess.Popen
     lines: "queue.Queue[str]" = field(default_factory=queue.Queue)
     output: list[str] = field(default_factory=list)
+    _pump_thread: "threading.Thread | None" = None
 
     @classmethod
     def start(cls, name: str, params: dict[str, object], env: dict[str, str], log_dir: Path | None) -> "NodeProcess":
@@ -120,7 +140,8 @@ class NodeProcess:
         proc = subprocess.Popen(node_command(name, params), stdout=subprocess.PIPE, stderr=stderr, text=True,
                                 env=env, start_new_session=True)
         np_ = cls(name, proc)
-        threading.Thread(target=np_._pump, daemon=True).start()
+        np_._pump_thread = threading.Thread(target=np_._pump, daemon=True)
+        np_._pump_thread.start()
         return np_
 
     def _pump(self) -> None:
@@ -129,21 +150,25 @@ class NodeProcess:
             self.output.append(line.rstrip("\n"))
             self.lines.put(line)
 
-    def wait_line(self, prefix: str, timeout: float, watch: Sequence["NodeProcess"] = ()) -> str:
+    def wait_line(self, prefix: str, timeout: float, watch: Sequence["NodeProcess"] = (),
+                  interrupted=None) -> str:  # noqa: ANN001
         """The first line starting with ``prefix``; a :class:`LaunchError` on timeout, or if this
-        process or one of ``watch`` (the processes it depends on) exits first."""
+        process or one of ``watch`` (the processes it depends on) exits first (naming how, and the
+        node's own error). ``interrupted()`` true ends the wait early (the launcher got a stop signal)."""
         deadline = time.monotonic() + timeout
         while True:
             left = deadline - time.monotonic()
+            if interrupted is not None and interrupted():
+                raise _Interrupted
             if left <= 0:
                 raise LaunchError(f"{self.name}: no '{prefix}' within {timeout} s")
             try:
-                line = self.lines.get(timeout=min(left, 0.2))
+                line = self.lines.get(timeout=min(left, 0.1))
             except queue.Empty:
                 for p in (self, *watch):
                     if p.proc.poll() is not None:
-                        raise LaunchError(f"{p.name} exited with {p.proc.returncode} before "
-                                          f"{self.name}'s '{prefix}'") from None
+                        p.drain()
+                        raise LaunchError(f"{p.why()} before {self.name}'s '{prefix}'") from None
                 continue
             if line.startswith(prefix):
                 return line
@@ -157,6 +182,34 @@ class NodeProcess:
                 self.proc.kill()
                 self.proc.wait()
         return self.proc.returncode
+
+    def drain(self, timeout: float = 1.0) -> None:
+        """Wait (briefly) until the output of an ended process is read to its end."""
+        deadline = time.monotonic() + timeout
+        while self._pump_thread is not None and self._pump_thread.is_alive() and time.monotonic() < deadline:
+            self._pump_thread.join(0.05)
+
+    def error(self) -> str | None:
+        """The ``"error"`` of the node's last JSON line that has one (at the top level or in its
+        report), or None."""
+        for line in reversed(self.output):
+            if not line.startswith("{"):
+                continue
+            try:
+                d = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            if not isinstance(d, dict):
+                continue
+            for v in (d, *d.values()):
+                if isinstance(v, dict) and v.get("error"):
+                    return str(v["error"])
+        return None
+
+    def why(self) -> str:
+        """``"controller: killed by SIGKILL"``, ``"plant: exit 1: start-up: after 60 s: ..."``."""
+        err = self.error()
+        return f"{self.name}: {describe_exit(self.proc.returncode)}" + (f": {err}" if err else "")
 
     def result(self, key: str) -> dict | None:
         for line in reversed(self.output):
@@ -209,6 +262,8 @@ def launch(
 
     scn = load_scenario(scenario)
     scn.plant_description  # noqa: B018  (builds the plant: a bad plant section fails here, naming the field)
+    from spline_msgs_py.node.config import check_run_overrides
+    check_run_overrides(scn.doc, duration, rate_hz)  # the nodes' checks of --duration/--rate, before any start
     path = str(scenario_path(scenario).resolve())
     if bag is None:
         bag = Path("bags") / f"{scn.name}_{mode}_{time.strftime('%Y%m%d_%H%M%S')}"
@@ -220,6 +275,7 @@ def launch(
         log_dir = bag.parent / f".{bag.name}.logs"
     log_dir.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ, PYTHONUNBUFFERED="1")
+    env[SUPERVISOR_ENV] = str(os.getpid())  # the nodes stop when this process is gone
     common = {"scenario": path, "mode": mode, "duration": float(duration), "rate_hz": float(rate_hz)}
     extra = extra_params or {}
     procs: list[NodeProcess] = []
@@ -232,20 +288,24 @@ def launch(
         procs.append(p)
         return p
 
-    old = signal.getsignal(signal.SIGINT)
-
-    def on_sigint(signum, frame):  # noqa: ANN001
+    def on_stop_signal(signum, frame):  # noqa: ANN001
         nonlocal interrupted
         interrupted = True
 
-    signal.signal(signal.SIGINT, on_sigint)
+    def is_interrupted() -> bool:
+        return interrupted
+
+    # SIGINT, SIGTERM, SIGHUP: an orderly stop (also while the nodes are being stopped: a repeated
+    # signal does not cut the stop short; the nodes would stop on their own anyway, see above)
+    old = {sig: signal.signal(sig, on_stop_signal) for sig in STOP_SIGNALS}
+    reported: set[str] = set()
     try:
         # the recorder subscribes to /plant/state once it has matched the writers of every other
         # stream of the run (its own view): the plant's run starts only then (the recorder is one
         # of the subscribers it waits for)
         rec = start("recorder", {"bag": str(bag), "wait_for_publishers": ["/controller/command", "/reference",
                                                                           "/clock", "/plant/state"]})
-        rec.wait_line("READY", startup_timeout)
+        rec.wait_line("READY", startup_timeout, interrupted=is_interrupted)
         plant = start("plant", {"wait_for_subscribers": 3, "wait_for_command_publishers": 1,
                                 "wait_for_nodes": ["recorder", "controller", "reference"],
                                 "startup_timeout": startup_timeout})
@@ -257,25 +317,43 @@ def launch(
                                   "description_timeout": startup_timeout})
         ctl = start("controller", {"ready_command_subscribers": 2, "ready_reference_publishers": 1,
                                    "ready_state_publishers": 1, "description_timeout": startup_timeout})
-        ref.wait_line("READY", startup_timeout, watch=[plant])
-        ctl.wait_line("READY", startup_timeout, watch=[plant])
+        ref.wait_line("READY", startup_timeout, watch=[plant, rec], interrupted=is_interrupted)
+        ctl.wait_line("READY", startup_timeout, watch=[plant, rec], interrupted=is_interrupted)
         print(f"RUNNING {scn.name} mode={mode} bag={bag}", file=sys.stderr, flush=True)
-        while plant.proc.poll() is None and not interrupted:
+        stalled = False
+        while plant.proc.poll() is None and not interrupted and not stalled:
             try:
                 plant.proc.wait(0.1)
             except subprocess.TimeoutExpired:
                 pass
+            for p in procs:  # a node that ends during the run: say so now (realtime: the plant goes on safely)
+                if p is not plant and p.name not in reported and p.proc.poll() is not None:
+                    reported.add(p.name)
+                    p.drain()
+                    # lockstep waits for every command: without the controller or the reference each
+                    # step would take the plant's full retry budget, so the run is stopped instead
+                    stalled = mode == "lockstep" and p.name in ("controller", "reference")
+                    print(f"spline-stack: {p.why()} during the run"
+                          + ("; a lockstep run cannot go on without it: stopping" if stalled else ""),
+                          file=sys.stderr, flush=True)
+    except _Interrupted:
+        pass
     finally:
-        signal.signal(signal.SIGINT, old)
-        rank = {"plant": 0, "controller": 1, "reference": 2, "recorder": 3}
-        for p in sorted(procs, key=lambda q: rank.get(q.name, 0)):  # the recorder last
-            p.stop()
+        try:
+            rank = {"plant": 0, "controller": 1, "reference": 2, "recorder": 3}
+            for p in sorted(procs, key=lambda q: rank.get(q.name, 0)):  # the recorder last
+                p.stop()
+            for p in procs:
+                p.drain()
+        finally:
+            for sig, handler in old.items():
+                signal.signal(sig, handler)
     result = {
         "bag": str(bag), "mode": mode, "scenario": scn.name, "interrupted": interrupted,
         "plant": next((p.result("plant_done") for p in procs if p.name == "plant"), None),
         "recorder": next((p.result("recorder_done") for p in procs if p.name == "recorder"), None),
         "returncodes": {p.name: p.proc.returncode for p in procs},
-        "failed": {p.name: describe_exit(p.proc.returncode) for p in procs if p.proc.returncode != 0},
+        "failed": {p.name: p.why().split(": ", 1)[1] for p in procs if p.proc.returncode != 0 or p.error()},
         "backends": {p.name: backends[p.name] or backend_for(env) for p in procs},
         "cpu_s": {p.name: _cpu(p) for p in procs},
         "cpu_run_s": {p.name: _cpu(p, "cpu_s_run") for p in procs},

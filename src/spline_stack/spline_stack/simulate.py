@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from spline_controller.bspline import UniformBSplineBasis, fit_interpolate, fit_lstsq
-from spline_controller.builders import build_basis
+from spline_controller.builders.common import build_basis, check_fit_size
 from spline_msgs_py.scenario import ScenarioError, check_keys, number, section
 
 from . import plots
@@ -112,6 +112,7 @@ def run_fit(scn: Scenario, out: Path) -> dict[str, Any]:
     if not isinstance(basis, UniformBSplineBasis):
         raise ScenarioError("fit.basis", "the fit scenario takes a 1-D basis")
     m = int(number(spec.get("samples", 200), "fit.samples", positive=True, integer=True))
+    check_fit_size(m, basis.size, "fit.samples", "fit.basis.n")  # before the matrices are allocated
 
     def f(x):
         return amp * np.cos(w * np.asarray(x))

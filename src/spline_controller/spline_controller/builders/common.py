@@ -9,22 +9,43 @@ import numpy as np
 
 from spline_msgs_py.description import PlantDescription
 from spline_msgs_py.scenario import check_keys, choice, number, numbers, section
+from spline_msgs_py.validate import check_samples, max_samples
 
 from ..adaptation import DEADZONE_KINDS, AdaptiveSpline
 from ..bspline import TensorBSplineBasis, UniformBSplineBasis, fit_lstsq
 from ..errors import ControllerConfigError
 from ..nominal import scalar_functions
 
-__all__ = ["build_basis", "build_approximator"]
+__all__ = ["build_basis", "build_approximator", "check_fit_size"]
+
+
+def check_fit_size(samples: int, size: int, samples_field: str, n_field: str) -> None:
+    """An offline fit's matrices (the collocation matrix, ``size x size``; the design matrix with
+    its ridge rows, ``(samples + size) x size``) within the sample limit
+    (:func:`spline_msgs_py.validate.max_samples` values), checked before they are allocated;
+    :class:`ControllerConfigError` naming ``n_field`` when the basis alone is too large, else
+    ``samples_field``."""
+    max_samples()  # a bad limit names its variable
+    for name, rows in ((n_field, size), (samples_field, samples + size)):
+        try:
+            check_samples(name, float(rows) * float(size), f"matrix values ({rows} rows x {size} coefficients)")
+        except ValueError as exc:
+            raise ControllerConfigError(name, str(exc).partition(": ")[2]) from None
 
 
 def build_basis(spec: Mapping[str, Any], field: str) -> UniformBSplineBasis | TensorBSplineBasis:
     """``{domain: [a, b], n: 5, k: 4}`` (1-D) or ``{axes: [{domain, n, k}, ...]}`` (tensor)."""
+    if not isinstance(spec, Mapping):
+        raise ControllerConfigError(field, f"expected a mapping with domain and n (or axes), got {spec!r}")
     if "axes" in spec:
         axes = spec["axes"]
         if not isinstance(axes, list) or not axes:
             raise ControllerConfigError(f"{field}.axes", "expected a non-empty list")
-        return TensorBSplineBasis([build_basis(a, f"{field}.axes[{i}]") for i, a in enumerate(axes)])
+        parts = [build_basis(a, f"{field}.axes[{i}]") for i, a in enumerate(axes)]
+        try:
+            return TensorBSplineBasis(parts)
+        except ValueError as exc:  # the tensor product is past the coefficient limit
+            raise ControllerConfigError(field, str(exc)) from None
     dom = numbers(section(spec, "domain", field), f"{field}.domain", 2)
     n = int(number(section(spec, "n", field), f"{field}.n", positive=True, integer=True))
     k = int(number(spec.get("k", 4), f"{field}.k", positive=True, integer=True))
@@ -73,6 +94,7 @@ def build_approximator(spec: Any, field: str, plant: PlantDescription | None = N
         if plant is None or not isinstance(basis, UniformBSplineBasis):
             raise ControllerConfigError(f"{field}.fit", "offline fitting needs a 1-D basis and a scalar plant")
         m = int(number(fit.get("samples", 200), f"{field}.fit.samples", positive=True, integer=True))
+        check_fit_size(m, basis.size, f"{field}.fit.samples", f"{field}.n")
         xs = np.linspace(basis.a, basis.b, m)
         f_fun, g_fun = scalar_functions(plant, f"{field}.fit")
         fun = f_fun if fit_target == "drift" else g_fun

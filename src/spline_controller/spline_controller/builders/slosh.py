@@ -83,6 +83,8 @@ class _Features:
         self.index: dict[str, int] = {}
 
     def get(self, name: str, field: str) -> int:
+        if not isinstance(name, str):
+            raise ControllerConfigError(field, f"expected a feature name, got {name!r}")
         if name not in self.index:
             self.items.append(resolve_feature(self.plant, name, field))
             self.index[name] = len(self.items) - 1
@@ -178,8 +180,8 @@ def _named_input_map(spec: Mapping[str, Any], plant: PlantDescription, nv: int, 
         scale = numbers(section(spec, "actuator_scale", field), f"{field}.actuator_scale", 3)
         try:
             return gimbal_null_space_map(F_L, p, tuple(scale))
-        except ValueError as exc:
-            raise ControllerConfigError(f"{field}.actuator_scale", str(exc)) from None
+        except (ValueError, ArithmeticError) as exc:  # ArithmeticError: scales too far from 1 to square
+            raise ControllerConfigError(f"{field}.actuator_scale", f"out of range ({exc})") from None
     if rule == "siso_jet":
         check_keys(spec, {"rule"}, field)
         if names[-2:] != ["F_T", "M"] or nv != 1:

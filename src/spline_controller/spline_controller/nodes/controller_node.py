@@ -25,6 +25,7 @@ import time
 import numpy as np
 
 from spline_msgs_py import runtime, topics
+from spline_msgs_py.validate import integer_parameter
 from spline_msgs_py.node import (
     DiagnosticsPublisher, ReadyReporter, Rejections, ReportingNode, encode_cdr, layouts_for, reader_qos,
     wait_for_description, writer_qos,
@@ -67,14 +68,14 @@ class ControllerNode(ReportingNode, runtime.Node):
         self.ref_sub = self.create_subscription(topics.REFERENCE.msg_type, topics.REFERENCE.name, self.on_reference,
                                                 reader_qos(topics.REFERENCE, self.cfg.mode), raw=True)
         self.create_timer(1.0, self.publish_diagnostics)
-        need_cmd = int(self.declare_parameter("ready_command_subscribers", 0,
+        need_cmd = integer_parameter(self.declare_parameter("ready_command_subscribers", 0,
                                               "subscribe to /plant/state and report READY once /controller/command "
-                                              "has this many subscribers", read_only=True).value)
-        need_ref = int(self.declare_parameter("ready_reference_publishers", 0,
-                                              "... and /reference this many publishers", read_only=True).value)
-        need_state = int(self.declare_parameter(
+                                              "has this many subscribers", read_only=True))
+        need_ref = integer_parameter(self.declare_parameter("ready_reference_publishers", 0,
+                                              "... and /reference this many publishers", read_only=True))
+        need_state = integer_parameter(self.declare_parameter(
             "ready_state_publishers", 0, "... and this node has discovered this many /plant/state writers (so that "
-            "its new reader matches them at once)", read_only=True).value)
+            "its new reader matches them at once)", read_only=True))
         self.ready = ReadyReporter(self, lambda: self.cmd_pub.get_subscription_count() >= need_cmd
                                    and self.ref_sub.get_publisher_count() >= need_ref
                                    and self.count_publishers(topics.PLANT_STATE.name) >= need_state,

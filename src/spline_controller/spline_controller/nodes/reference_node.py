@@ -12,6 +12,7 @@ import sys
 import time
 
 from spline_msgs_py import runtime, topics
+from spline_msgs_py.validate import integer_parameter
 from spline_msgs_py.node import (
     DiagnosticsPublisher, ReadyReporter, Rejections, ReportingNode, encode_cdr, layouts_for, reader_qos,
     wait_for_description, writer_qos,
@@ -44,11 +45,11 @@ class ReferenceNode(ReportingNode, runtime.Node):
         self.diag = DiagnosticsPublisher(self, scn.name)
         self._cpu0: float | None = None  # CPU time at the first state (run CPU without start-up)
         self.create_timer(1.0, self.publish_diagnostics)
-        need = int(self.declare_parameter("ready_subscribers", 0, "subscribe to /plant/state and report READY once "
-                                          "/reference has this many subscribers").value)
-        need_state = int(self.declare_parameter(
+        need = integer_parameter(self.declare_parameter("ready_subscribers", 0, "subscribe to /plant/state and report READY once "
+                                          "/reference has this many subscribers"))
+        need_state = integer_parameter(self.declare_parameter(
             "ready_state_publishers", 0, "... and this node has discovered this many /plant/state writers (so that "
-            "its new reader matches them at once)", read_only=True).value)
+            "its new reader matches them at once)", read_only=True))
         self.ready = ReadyReporter(self, lambda: self.pub.get_subscription_count() >= need
                                    and self.count_publishers(topics.PLANT_STATE.name) >= need_state,
                                    self._subscribe_state)

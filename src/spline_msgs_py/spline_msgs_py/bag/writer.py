@@ -16,11 +16,19 @@ Crash-safety mechanism (see ``docs/recording.md``)
 * The writer holds an ``flock`` on the directory; :func:`~spline_msgs_py.bag.recover`
   refuses to touch a bag whose writer is alive and repairs the unfinished last file after a
   crash.
+* A failed write (``ENOSPC``, ``EIO``, ... from a write, flush, ``fsync`` or the
+  ``metadata.yaml`` rewrite, in the caller's thread or a background one) puts the writer in
+  a failed state: the data file is closed as it is (every chunk completed before the failure
+  stays valid, the partial record at its end is what ``bag recover`` cuts off), nothing more
+  is written, and every later :meth:`BagWriter.write` / :meth:`BagWriter.flush` /
+  :meth:`BagWriter.finish` raises the same :class:`BagWriteError`.
+  :meth:`BagWriter.saved` tells what the bag holds up to the failure.
 """
 
 from __future__ import annotations
 
 import atexit
+import errno as _errno
 import operator
 import os
 import queue
@@ -36,7 +44,7 @@ from typing import IO, Any
 
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
-from .errors import BagExistsError, BagStateError
+from .errors import BagError, BagExistsError, BagStateError
 from .layout import METADATA_FILE, DirectoryLock, data_file_name, fsync_directory
 from .metadata import (
     BAG_RECORD,
@@ -54,7 +62,7 @@ from .metadata import (
 )
 from .qos import QosProfile, dump_qos_string, parse_qos
 
-__all__ = ["BagWriter", "WRITER_ID"]
+__all__ = ["BagWriteError", "BagWriter", "WRITER_ID"]
 
 WRITER_ID = "spline_msgs_py.bag/1"
 _TYPE_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*/[A-Za-z][A-Za-z0-9_]*/[A-Za-z][A-Za-z0-9_]*$")
@@ -66,6 +74,39 @@ _COMPRESSION = {
 _CHUNK_SIZE = 8 * 1024 * 1024  # chunks close by time (flush), this only caps huge bursts
 _monotonic = time.monotonic
 _U64 = 1 << 64
+_DISK_FULL = (_errno.ENOSPC, _errno.EDQUOT)
+
+
+class BagWriteError(BagError, OSError):
+    """Writing the bag failed (disk full, I/O error); the writer wrote nothing after it.
+
+    Also an :class:`OSError` with the cause's ``errno``, ``strerror`` and ``filename``.
+    ``disk_full`` is true for ``ENOSPC`` / ``EDQUOT``. The bag holds every message of the
+    chunks completed before the failure (:meth:`BagWriter.saved`); when the failure hit a
+    data file, ``spline-stack bag recover DIR`` makes that file readable again.
+    """
+
+    def __init__(self, directory: object, action: str, cause: OSError) -> None:
+        self.cause = cause
+        self.action = action
+        self.disk_full = cause.errno in _DISK_FULL
+        what = "disk full" if self.disk_full else "I/O error"
+        reason = cause.strerror or str(cause)
+        super().__init__(
+            f"bag {str(directory)!r}: {what} while {action} ({reason}); nothing written after "
+            "it, run `spline-stack bag recover` on the bag"
+        )
+        self.errno = cause.errno
+        self.strerror = cause.strerror
+        self.filename = cause.filename
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+def _open_data_file(path: Path) -> IO[bytes]:
+    """Open a new data file (module level so that tests can put a failing file in its place)."""
+    return open(path, "xb")  # noqa: SIM115 - closed in _close_file / _fail
 
 
 @dataclass
@@ -80,6 +121,9 @@ class _Topic:
     sequence: int = 0
     file_count: int = 0
     completed_count: int = 0
+    last: Any = None  # data of the last message handed over
+    saved_count: int = 0  # messages in chunks handed to the OS
+    saved_last: Any = None  # data of the last of those
 
 
 class BagWriter:
@@ -197,6 +241,9 @@ class BagWriter:
         try:
             self._write_metadata()
             self._open_file()
+        except OSError as exc:
+            self._dir_lock.release()
+            raise BagWriteError(self._directory, "creating the bag", exc) from exc
         except BaseException:
             self._dir_lock.release()
             raise
@@ -244,6 +291,27 @@ class BagWriter:
     def finished(self) -> bool:
         """True once :meth:`finish` ran."""
         return self._closed
+
+    @property
+    def failure(self) -> BagWriteError | None:
+        """The write failure that stopped this writer, ``None`` while all is well."""
+        err = self._error
+        return err if isinstance(err, BagWriteError) else None
+
+    def saved(self, topic: str) -> tuple[int, Any]:
+        """``(count, data)``: messages of ``topic`` in chunks handed to the OS (those survive
+        a crash or a later write failure) and the data of the last of them as it was passed
+        to :meth:`write` (``None`` if none).
+
+        Raises
+        ------
+        BagStateError
+            Unknown topic.
+        """
+        entry = self._topics.get(topic)
+        if entry is None:
+            raise BagStateError(f"topic {topic!r} was not added")
+        return entry.saved_count, entry.saved_last
 
     def add_topic(
         self,
@@ -361,15 +429,19 @@ class BagWriter:
         with self._lock:
             if self._closed or self._error is not None:
                 self._check_open()
-            if (
-                self._split_ns is not None
-                and self._file_messages
-                and log_time_ns - self._file_first >= self._split_ns
-            ):
-                self._rotate()
-            self._mcap.add_message(  # type: ignore[union-attr]
-                entry.channel_id, log_time_ns, data, publish_time_ns, entry.sequence
-            )
+            try:
+                if (
+                    self._split_ns is not None
+                    and self._file_messages
+                    and log_time_ns - self._file_first >= self._split_ns
+                ):
+                    self._rotate()
+                self._mcap.add_message(  # type: ignore[union-attr]
+                    entry.channel_id, log_time_ns, data, publish_time_ns, entry.sequence
+                )
+            except OSError as exc:
+                raise self._fail(exc, "writing a data file") from exc
+            entry.last = data
             entry.sequence = (entry.sequence + 1) & 0xFFFFFFFF
             entry.file_count += 1
             if self._file_messages:
@@ -384,16 +456,37 @@ class BagWriter:
             self._total += 1
             now = _monotonic()
             if now - self._last_flush >= self._flush_s:
-                self._flush_locked(now)
+                try:
+                    self._flush_locked(now)
+                except OSError as exc:
+                    raise self._fail(exc, "flushing a data file") from exc
 
     def flush(self) -> None:
-        """Close the open chunk and hand everything to the OS now."""
+        """Close the open chunk and hand everything to the OS now.
+
+        Raises
+        ------
+        BagWriteError
+            The write failed, now or before.
+        """
         with self._lock:
             self._check_open()
-            self._flush_locked(_monotonic())
+            try:
+                self._flush_locked(_monotonic())
+            except OSError as exc:
+                raise self._fail(exc, "flushing a data file") from exc
 
     def finish(self) -> None:
-        """Finalise the last file and ``metadata.yaml``; release the directory. Idempotent."""
+        """Finalise the last file and ``metadata.yaml``; release the directory. Idempotent.
+
+        After a write failure it only stops the threads and releases the directory (the
+        broken file is left for ``bag recover``).
+
+        Raises
+        ------
+        BagWriteError
+            The write failed, now or before (raised by the first call only).
+        """
         with self._lock:
             if self._closed:
                 return
@@ -402,14 +495,26 @@ class BagWriter:
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join()
         try:
+            stream = None
             with self._lock:
-                stream = self._close_file()
+                if self._error is None:
+                    try:
+                        stream = self._close_file()
+                    except OSError as exc:
+                        self._fail(exc, "finalising the last data file")
                 document = self._metadata_document()
             if self._jobs is not None and self._finalizer is not None:
                 self._jobs.put(None)
                 self._finalizer.join()
-            self._finalize_file(stream, document)
+            if stream is not None:
+                try:
+                    self._finalize_file(stream, document)
+                except OSError as exc:
+                    with self._lock:
+                        self._fail(exc, "finalising the last data file")
             if self._error is not None:
+                if isinstance(self._error, BagWriteError):
+                    raise self._error
                 raise BagStateError(f"finalising a split file failed: {self._error!r}")
         finally:
             self._dir_lock.release()
@@ -431,7 +536,25 @@ class BagWriter:
         return f"BagWriter({str(self._directory)!r}, {state}, {self._total} messages)"
 
     # ------------------------------------------------------------------ internals
+    def _fail(self, exc: OSError, action: str) -> BagWriteError:
+        """Enter the failed state (with ``self._lock`` held): keep the first error, close the
+        open data file as it is, write nothing more. Returns the error to raise."""
+        if isinstance(self._error, BagWriteError):
+            return self._error
+        err = exc if isinstance(exc, BagWriteError) else BagWriteError(self._directory, action, exc)
+        self._error = err
+        self._stop.set()
+        stream, self._stream, self._mcap = self._stream, None, None
+        if stream is not None:
+            try:
+                stream.close()  # retries the buffered bytes (the file stays a prefix), then closes
+            except OSError:
+                pass
+        return err
+
     def _check_open(self) -> None:
+        if isinstance(self._error, BagWriteError):
+            raise self._error
         if self._error is not None:
             raise BagStateError(f"background I/O failed: {self._error!r}") from self._error
         if self._closed:
@@ -440,7 +563,17 @@ class BagWriter:
     def _open_file(self) -> None:
         self._index += 1
         path = self._directory / data_file_name(self._stem, self._index)
-        stream = open(path, "xb")  # noqa: SIM115 - closed in _close_file
+        stream = _open_data_file(path)
+        try:
+            self._start_file(stream)
+        except BaseException:
+            try:
+                stream.close()
+            except OSError:
+                pass
+            raise
+
+    def _start_file(self, stream: IO[bytes]) -> None:
         fsync_directory(self._directory)
         # data-section CRC on: every byte of the file is then covered by a CRC (chunks, data
         # section, summary), so any damage is detected before a message is used
@@ -493,6 +626,13 @@ class BagWriter:
             os.fsync(self._stream.fileno())
         self._pending = 0
         self._last_flush = _monotonic() if now is None else now
+        self._mark_saved()
+
+    def _mark_saved(self) -> None:
+        """Every message handed over so far is in a chunk in the OS."""
+        for topic in self._topics.values():
+            topic.saved_count = topic.completed_count + topic.file_count
+            topic.saved_last = topic.last
 
     def _close_file(self) -> IO[bytes]:
         """Finish the MCAP file and hand it to the OS; return the still open stream."""
@@ -515,6 +655,7 @@ class BagWriter:
         for topic in self._topics.values():
             topic.completed_count += topic.file_count
             topic.file_count = 0
+        self._mark_saved()
         self._mcap = None
         self._stream = None
         self._pending = 0
@@ -531,7 +672,14 @@ class BagWriter:
     def _rotate(self) -> None:
         stream = self._close_file()
         document = self._metadata_document()
-        self._open_file()
+        try:
+            self._open_file()
+        except BaseException:
+            try:
+                stream.close()  # complete in the OS; recover lists it in metadata.yaml
+            except OSError:
+                pass
+            raise
         if self._jobs is None:
             self._finalize_file(stream, document)
         else:
@@ -570,6 +718,9 @@ class BagWriter:
                 return
             try:
                 job()
+            except OSError as exc:  # surfaced on the next write() / finish()
+                with self._lock:
+                    self._fail(exc, "finalising a split data file or metadata.yaml")
             except BaseException as exc:  # surfaced on the next write() / finish()
                 self._error = exc
 
@@ -582,6 +733,9 @@ class BagWriter:
                 if self._pending and _monotonic() - self._last_flush >= self._flush_s:
                     try:
                         self._flush_locked()
+                    except OSError as exc:  # surfaced on the next write()
+                        self._fail(exc, "flushing a data file")
+                        return
                     except BaseException as exc:  # surfaced on the next write()
                         self._error = exc
                         return

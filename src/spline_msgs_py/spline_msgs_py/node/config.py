@@ -6,14 +6,16 @@ nothing may be lost) and optional real-time scheduling.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import Any, NamedTuple
 
 from .. import topics
 from ..runtime.scheduling import parse_cpu_list, set_realtime_priority
 from ..scenario import ScenarioDocument, ScenarioError, load_document
+from ..scenario.document import check_run_size
+from ..validate import MAX_RATE_HZ, MAX_TIMEOUT, MIN_RATE_HZ, number_parameter, timeout_parameter
 
-__all__ = ["MODES", "WRITER_DEPTH", "writer_qos", "reader_qos", "NodeConfig", "declare_run_parameters",
-           "apply_scheduling"]
+__all__ = ["MODES", "WRITER_DEPTH", "check_run_overrides", "writer_qos", "reader_qos", "NodeConfig",
+           "declare_run_parameters", "apply_scheduling"]
 
 MODES = ("realtime", "lockstep")
 WRITER_DEPTH = 1000  # samples a writer keeps for retransmission (1 s at 1 kHz)
@@ -61,28 +63,55 @@ def declare_run_parameters(node: Any) -> NodeConfig:
         "shipped scenarios ([''] = none)", read_only=True).value
     mode = node.declare_parameter("mode", "lockstep", "realtime (fixed rate) or lockstep (simulated time)",
                                   read_only=True).value
-    duration = float(node.declare_parameter("duration", 0.0, "run length [s]; 0 = the scenario's", read_only=True).value)
-    rate = float(node.declare_parameter("rate_hz", 0.0, "realtime loop rate [Hz]; 0 = the scenario's", read_only=True).value)
-    timeout = float(node.declare_parameter(
-        "command_timeout", 0.0, "age [s] after which the plant applies the safe command; 0 = 20 periods",
-        read_only=True).value)
+    given = {key: node.declare_parameter(key, 0.0, text, read_only=True) for key, text in (
+        ("duration", "run length [s]; 0 = the scenario's"),
+        ("rate_hz", f"realtime loop rate [Hz], {MIN_RATE_HZ:.3g}..{MAX_RATE_HZ:g}; 0 = the scenario's"),
+        ("command_timeout", f"age [s] after which the plant applies the safe command, at most {MAX_TIMEOUT:g}; "
+                            "0 = 20 periods"))}
+    for p in given.values():  # finite and in range before the scenario is read
+        number_parameter(p)
     if mode not in MODES:
         raise ValueError(f"mode: must be one of {MODES}, got {mode!r}")
     try:
         scn = load_document(str(name), [str(p) for p in path if p])
     except ScenarioError as exc:
         raise ValueError(f"scenario: {exc}") from None
-    if scn.timing is None or scn.realtime is None:
-        raise ValueError(f"scenario: {scn.name!r} is a {scn.kind!r} scenario, not a closed loop")
-    if duration < 0 or rate < 0 or timeout < 0:
-        raise ValueError("duration, rate_hz, command_timeout: must be >= 0")
-    duration = duration or scn.timing.duration
-    if abs(round(duration / scn.timing.dt) * scn.timing.dt - duration) > 1e-9 * max(1.0, duration):
-        raise ValueError(f"duration: must be a multiple of the scenario's dt={scn.timing.dt}")
-    rate = rate or scn.realtime.rate_hz
+    duration, rate, timeout = check_run_overrides(scn, *(given[k].value for k in given))
     priority, cpus = apply_scheduling(node)
-    timeout = timeout or scn.realtime.command_timeout or 20.0 / rate
     return NodeConfig(scn, mode, duration, rate, timeout, priority, cpus)
+
+
+class _Given(NamedTuple):
+    name: str
+    value: Any
+
+
+def check_run_overrides(scn: ScenarioDocument, duration: float = 0.0, rate_hz: float = 0.0,
+                        command_timeout: float = 0.0) -> tuple[float, float, float]:
+    """The run's ``duration``, ``rate_hz`` and ``command_timeout`` with the given overrides
+    (0 = the scenario's; the timeout's default is 20 periods, at most a day), each checked: finite, in range, the
+    duration a multiple of ``dt`` and within the sample limit
+    (:func:`~spline_msgs_py.scenario.document.check_run_size`) *before* anything is allocated.
+    Every node runs it on its parameters, and the launcher on its options before any process
+    starts. Raises :class:`ScenarioError` naming the parameter."""
+    if scn.timing is None or scn.realtime is None:
+        raise ScenarioError("scenario", f"{scn.name!r} is a {scn.kind!r} scenario, not a closed loop")
+    try:
+        duration = number_parameter(_Given("duration", duration), above=0.0, zero_ok=True)
+        rate_hz = number_parameter(_Given("rate_hz", rate_hz), minimum=MIN_RATE_HZ, maximum=MAX_RATE_HZ,
+                                   zero_ok=True)
+        command_timeout = timeout_parameter(_Given("command_timeout", command_timeout), zero_ok=True)
+    except ValueError as exc:
+        name, _, problem = str(exc).partition(": ")
+        raise ScenarioError(name, problem) from None
+    if duration:
+        check_run_size(duration, scn.timing.dt, scn.timing.substeps, "duration")
+        if abs(round(duration / scn.timing.dt) * scn.timing.dt - duration) > 1e-9 * max(1.0, duration):
+            raise ScenarioError("duration", f"must be a multiple of the scenario's dt={scn.timing.dt}")
+    duration = duration or scn.timing.duration
+    rate_hz = rate_hz or scn.realtime.rate_hz
+    command_timeout = command_timeout or scn.realtime.command_timeout or min(20.0 / rate_hz, MAX_TIMEOUT)
+    return duration, rate_hz, command_timeout
 
 
 def apply_scheduling(node: Any) -> tuple[int, tuple[int, ...]]:

@@ -5,6 +5,7 @@ from typing import Any
 
 from .. import msg, runtime, topics
 from ..description import PlantDescription
+from ..validate import timeout_parameter
 
 __all__ = ["publish_description", "wait_for_description"]
 
@@ -29,9 +30,9 @@ def wait_for_description(node: Any) -> PlantDescription:
     SystemExit
         With status 0 if shutdown is requested (SIGINT, SIGTERM) while waiting.
     """
-    timeout_sec = float(node.declare_parameter(
+    timeout_sec = timeout_parameter(node.declare_parameter(
         "description_timeout", 60.0, "wait this long [s] for the plant's description on /plant/description "
-        "at start-up", read_only=True).value)
+        "at start-up", read_only=True))
     spec = topics.PLANT_DESCRIPTION
     received: list[str] = []
     node.create_subscription(spec.msg_type, spec.name, lambda m: received.append(m.data), spec.qos)

@@ -116,10 +116,41 @@ class ReportingNode:
 
     done_key = ""
     _cpu0: float | None = None
+    #: Default of the ``peer_timeout`` parameter [s].
+    PEER_TIMEOUT_S = 10.0
 
     def __init__(self, name: str) -> None:
         super().__init__(name)  # type: ignore[call-arg]
         self.cfg = declare_run_parameters(self)
+        self.peer_timeout = float(self.declare_parameter(  # type: ignore[attr-defined]
+            "peer_timeout", self.PEER_TIMEOUT_S, "once the run has started: end (exit 1) after this many "
+            "seconds without a new sample (its peers are gone for good) [s]", read_only=True).value)
+        if not (np.isfinite(self.peer_timeout) and self.peer_timeout > 0):
+            raise ValueError(f"peer_timeout: must be finite and > 0 [s], got {self.peer_timeout}")
+        self.error = ""  # why the run failed (the final report's "error"); empty: it did not
+        self.exit_code = 0
+        self._peer_last: tuple[float, float] | None = None  # (sample time, monotonic time it was new)
+        self._peer_timer = self.create_timer(min(0.25, self.peer_timeout / 4), self._check_peers)  # type: ignore[attr-defined]
+
+    def _check_peers(self) -> None:
+        """End the node once its sample time has not moved for ``peer_timeout`` s after the run
+        started (the node's samples come from the plant: no new one means no plant)."""
+        try:
+            t = self.sample_time()
+        except AttributeError:  # still building itself (waiting for the plant's description)
+            return
+        now = time.monotonic()
+        if self._peer_last is None or t != self._peer_last[0]:
+            if t > 0 or self._peer_last is not None:
+                self._peer_last = (t, now)
+            return
+        if now - self._peer_last[1] >= self.peer_timeout:
+            self.error = (f"no new sample for {self.peer_timeout:g} s (peer_timeout: the plant, or a peer the "
+                          f"node needs, is gone) after t = {t:.3f} s")
+            self.exit_code = 1
+            self.get_logger().error(self.error)  # type: ignore[attr-defined]
+            self._peer_timer.cancel()
+            runtime.request_shutdown()
 
     def sample_time(self) -> float:
         raise NotImplementedError
@@ -135,6 +166,9 @@ class ReportingNode:
             if hasattr(self, "diag"):  # start-up got that far
                 self.diag.publish_final(self.sample_time(), self.counters())
                 cpu = time.process_time()
-                print(json.dumps({self.done_key: {"cpu_s": cpu, "cpu_s_run": cpu - (self._cpu0 or 0.0)}}), flush=True)
+                report: dict[str, Any] = {self.done_key: {"cpu_s": cpu, "cpu_s_run": cpu - (self._cpu0 or 0.0)}}
+                if self.error:
+                    report["error"] = self.error
+                print(json.dumps(report), flush=True)
         finally:
             super().destroy_node()  # type: ignore[misc]

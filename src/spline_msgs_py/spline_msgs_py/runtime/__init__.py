@@ -45,6 +45,8 @@ from spline_msgs_py.errors import SplineMsgsError
 from spline_msgs_py.msg._backend import selected_backend
 from spline_msgs_py.qos import QosProfile
 
+from . import supervision
+from ._log import protect_std_streams
 from .arguments import parse_ros_args, remove_ros_args
 from .errors import (
     ArgumentError, NotInitialized, ParameterAlreadyDeclared, ParameterError, ParameterNotDeclared,
@@ -97,12 +99,17 @@ def run(node_factory: Callable[[], Any], args: Sequence[str] | None = None) -> i
     Returns
     -------
     int
-        0 after a normal or signal-triggered shutdown (quietly); 2 if start-up failed
+        0 after a normal or signal-triggered shutdown (quietly), or the node's ``exit_code``
+        attribute if it set one (a run that failed: e.g. the plant gave up waiting for its
+        peers, a node lost them for good; 1); 2 if start-up failed
         with a stack error or ``ValueError`` (bad argument, parameter or config: one line on
         stderr naming it).  Exceptions raised by callbacks while spinning propagate.
 
     Notes
     -----
+    Started by ``spline-stack launch`` (``SPLINE_STACK_SUPERVISOR_PID`` set), the node stops as
+    on SIGINT when the launcher is gone (:mod:`spline_msgs_py.runtime.supervision`).
+
     Once the node is built, everything allocated so far (modules, scenario, node) is moved
     to the garbage collector's permanent generation (``gc.collect(); gc.freeze()``): a full
     collection then scans only what the loop allocates, instead of the ~50,000 start-up
@@ -110,9 +117,11 @@ def run(node_factory: Callable[[], Any], args: Sequence[str] | None = None) -> i
     """
     node = None
     prog = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else "node"
+    protect_std_streams()  # a failing stdout/stderr (full log disk) drops text, never ends the node
     try:
         try:
             init(args=args)
+            supervision.attach(request_shutdown)  # launched: stop when the launcher is gone
             node = node_factory()
             if hasattr(node, "check_parameter_overrides"):
                 node.check_parameter_overrides()
@@ -125,7 +134,7 @@ def run(node_factory: Callable[[], Any], args: Sequence[str] | None = None) -> i
             spin(node)
         except KeyboardInterrupt:
             pass
-        return 0
+        return int(getattr(node, "exit_code", 0) or 0)
     finally:
         try:
             if node is not None:

@@ -3,6 +3,12 @@
 Log lines go to stderr in rcutils' default format
 ``[INFO] [1700000000.123456789] [node_name]: message``.  ``throttle_duration_sec``
 (per call site, steady clock), ``once`` and ``skip_first`` behave as in rclpy.
+
+A log write that fails (disk full under a redirected stderr, a closed pipe) never reaches the
+caller: the record is dropped and counted (:func:`dropped_records`), and one note naming the
+error goes to the process's original stderr, once. :func:`protect_std_streams` gives
+``print()`` on ``sys.stdout`` / ``sys.stderr`` the same behaviour (:func:`dropped_writes`), so
+that a node's control loop and final report never die of a full log disk.
 """
 
 from __future__ import annotations
@@ -12,7 +18,10 @@ import threading
 import time
 from typing import Any, Callable
 
-__all__ = ["LoggingSeverity", "Logger", "Time", "Duration", "Clock", "ClockType", "set_default_level"]
+__all__ = [
+    "LoggingSeverity", "Logger", "Time", "Duration", "Clock", "ClockType", "set_default_level",
+    "dropped_records", "dropped_writes", "protect_std_streams",
+]
 
 
 class LoggingSeverity:
@@ -31,6 +40,76 @@ _NAMES = {10: "DEBUG", 20: "INFO", 30: "WARN", 40: "ERROR", 50: "FATAL"}
 _default_level = [LoggingSeverity.INFO]
 _named_levels: dict[str, int] = {}
 _lock = threading.Lock()
+_dropped = {"records": 0, "writes": 0}
+_noted = [False]
+
+
+def dropped_records() -> int:
+    """Log records of this process dropped because writing them failed."""
+    return _dropped["records"]
+
+
+def dropped_writes() -> int:
+    """Failed ``write``/``flush`` calls on streams wrapped by :func:`protect_std_streams`."""
+    return _dropped["writes"]
+
+
+def _note_failure(what: str, exc: BaseException) -> None:
+    """Count a failed write; the first one is reported on the original stderr (once: if that
+    fails too there is nowhere left to say it)."""
+    _dropped[what] += 1
+    if _noted[0]:
+        return
+    _noted[0] = True
+    target = sys.__stderr__
+    if target is None:
+        return
+    try:
+        target.write(f"[WARN] logging: a write failed ({exc}); dropping log output while it fails, "
+                     "the program goes on\n")
+        target.flush()
+    except (OSError, ValueError):
+        pass
+
+
+class _SafeStream:
+    """A text stream whose ``write``/``flush`` never raise ``OSError`` (the data is dropped and
+    counted); everything else is the wrapped stream's."""
+
+    def __init__(self, stream: Any) -> None:
+        object.__setattr__(self, "_stream", stream)
+
+    def write(self, text: str) -> int:
+        try:
+            return self._stream.write(text)
+        except (OSError, ValueError) as exc:  # ValueError: the stream was closed
+            _note_failure("writes", exc)
+            return len(text)
+
+    def writelines(self, lines: Any) -> None:
+        for line in lines:
+            self.write(line)
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except (OSError, ValueError) as exc:
+            _note_failure("writes", exc)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        setattr(self._stream, name, value)
+
+
+def protect_std_streams() -> None:
+    """Wrap ``sys.stdout`` and ``sys.stderr`` so that a failing write (``ENOSPC`` on a log file,
+    a closed pipe) drops the text instead of raising in the caller. Idempotent."""
+    for name in ("stdout", "stderr"):
+        stream = getattr(sys, name)
+        if stream is not None and not isinstance(stream, _SafeStream):
+            setattr(sys, name, _SafeStream(stream))
 
 
 def parse_level(text: str | int) -> int:
@@ -99,11 +178,18 @@ class Logger:
                 self._throttle[site] = now
         stamp = time.time_ns()
         line = f"[{_NAMES.get(severity, severity)}] [{stamp // 10**9}.{stamp % 10**9:09d}] [{self.name}]: {message}"
-        if self._sink is not None:
-            self._sink(line)
-        else:
-            with _lock:
-                print(line, file=sys.stderr, flush=True)
+        try:
+            if self._sink is not None:
+                self._sink(line)
+            else:
+                with _lock:
+                    stream = sys.stderr
+                    if isinstance(stream, _SafeStream):  # count records, not writes
+                        stream = stream._stream
+                    print(line, file=stream, flush=True)
+        except (OSError, ValueError) as exc:  # disk full, closed stream: drop it, go on
+            _note_failure("records", exc)
+            return False
         return True
 
     def debug(self, message: Any, **kw: Any) -> bool:

@@ -30,8 +30,12 @@ import yaml
 
 from .fields import ScenarioError, check_keys, integer, number, numbers
 from .files import read_yaml, scenario_path
+from ..validate import (
+    MAX_RATE_HZ, MAX_SAMPLES_ENV, MAX_SUBSTEPS, MAX_TIMEOUT, MIN_RATE_HZ, check_samples, max_samples,
+)
 
-__all__ = ["Timing", "Realtime", "ScenarioDocument", "parse_document", "load_document", "OWNED_SECTIONS"]
+__all__ = ["Timing", "Realtime", "ScenarioDocument", "parse_document", "load_document", "OWNED_SECTIONS",
+           "check_run_size"]
 
 #: Sections parsed by the package that owns them.
 OWNED_SECTIONS = ("plant", "reference", "controller", "fit")
@@ -55,8 +59,9 @@ class Timing:
 
 @dataclasses.dataclass(frozen=True)
 class Realtime:
-    """``realtime``: loop rate [Hz], and optional defaults for the plant's ``command_timeout`` [s]
-    and ``safe_command`` (None: the node's own default)."""
+    """``realtime``: loop rate [Hz] (1/86400 .. 100 000; default ``1 / timing.dt`` brought into that
+    range), and optional defaults for the plant's ``command_timeout`` [s] (at most 86 400) and
+    ``safe_command`` (None: the node's own default)."""
 
     rate_hz: float
     command_timeout: float | None = None
@@ -115,10 +120,42 @@ def _timing(spec: Any) -> Timing:
             raise ScenarioError(f"timing.{key}", "missing")
     dt = number(spec["dt"], "timing.dt", positive=True)
     duration = number(spec["duration"], "timing.duration", positive=True)
+    substeps = integer(spec.get("substeps", 1), "timing.substeps", positive=True)
+    check_run_size(duration, dt, substeps)
     n = round(duration / dt)
     if abs(n * dt - duration) > 1e-9 * max(1.0, duration):
         raise ScenarioError("timing.duration", f"must be a multiple of timing.dt={dt}")
-    return Timing(dt, duration, integer(spec.get("substeps", 1), "timing.substeps", positive=True))
+    return Timing(dt, duration, substeps)
+
+
+def check_run_size(duration: float, dt: float, substeps: int = 1, field: str = "timing.duration") -> int:
+    """The samples ``duration / dt + 1`` of a run, checked against the sample limit
+    (:func:`spline_msgs_py.validate.max_samples`) before anything is allocated, and ``substeps``
+    against :data:`~spline_msgs_py.validate.MAX_SUBSTEPS`; :class:`ScenarioError` naming ``field``
+    (or ``timing.substeps``)."""
+    if substeps > MAX_SUBSTEPS:
+        raise ScenarioError("timing.substeps", f"must be <= {MAX_SUBSTEPS}, got {substeps}")
+    max_samples()  # a bad limit names its variable
+    try:
+        samples = check_samples(field, duration / dt + 1.0, f"samples at dt={dt:g}")
+    except ValueError as exc:
+        raise ScenarioError(field, str(exc).partition(": ")[2]) from None
+    steps, limit = (samples - 1) * substeps, STEPS_PER_SAMPLE_LIMIT * max_samples()
+    if steps > limit:
+        raise ScenarioError("timing.substeps", f"{samples - 1} samples x {substeps} substeps = {steps} RK4 steps, "
+                            f"more than {STEPS_PER_SAMPLE_LIMIT} x the sample limit ({limit}; raise it with "
+                            f"{MAX_SAMPLES_ENV} or --max-samples)")
+    return samples
+
+
+#: RK4 steps (samples x substeps) a run may take, per sample of the sample limit.
+STEPS_PER_SAMPLE_LIMIT = 10
+
+
+def _within(v: float, field: str, low: float, high: float) -> float:
+    if not low <= v <= high:
+        raise ScenarioError(field, f"must be in [{low:g}, {high:g}], got {v:g}")
+    return v
 
 
 def _realtime(spec: Any, dt: float) -> Realtime:
@@ -127,8 +164,10 @@ def _realtime(spec: Any, dt: float) -> Realtime:
     timeout = spec.get("command_timeout")
     safe = spec.get("safe_command")
     return Realtime(
-        number(spec.get("rate_hz", 1.0 / dt), "realtime.rate_hz", positive=True),
-        None if timeout is None else number(timeout, "realtime.command_timeout", positive=True),
+        _within(number(spec["rate_hz"], "realtime.rate_hz", positive=True), "realtime.rate_hz", MIN_RATE_HZ,
+                MAX_RATE_HZ) if "rate_hz" in spec else min(max(1.0 / dt, MIN_RATE_HZ), MAX_RATE_HZ),
+        None if timeout is None else _within(number(timeout, "realtime.command_timeout", positive=True),
+                                             "realtime.command_timeout", 0.0, MAX_TIMEOUT),
         None if safe is None else tuple(numbers(safe, "realtime.safe_command")),
     )
 

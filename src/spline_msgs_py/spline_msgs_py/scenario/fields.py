@@ -1,5 +1,6 @@
 """Field readers for scenario files: numbers, lists, flags and choices, each error naming its field.
 
+Numbers must be finite, and 0 or of magnitude :data:`MIN_MAGNITUDE` .. :data:`MAX_MAGNITUDE`.
 Every reader takes the value and the dotted path of the field (``controller.params.lam``) and
 raises :class:`ScenarioError` whose message starts with that path. Numbers may be written as small
 arithmetic expressions of ``pi`` (``2*pi/180``); nothing else is evaluated.
@@ -47,34 +48,56 @@ def _eval_expr(node: ast.AST) -> float:
     raise ValueError("only numbers, pi and + - * / ** are allowed")
 
 
+#: Range of the magnitude of a nonzero scenario number: far beyond any physical value, and narrow
+#: enough that the builders' squares, cubes and reciprocals of it neither overflow nor vanish.
+MAX_MAGNITUDE = 1e100
+MIN_MAGNITUDE = 1e-100
+#: Longest number expression read (``2*pi/180`` and the like are short).
+_MAX_EXPR = 200
+
+
 def number(value: Any, field: str, *, positive: bool = False, nonneg: bool = False,
-           integer: bool = False) -> float:
-    """A scenario number (or ``pi`` expression); :class:`ScenarioError` naming ``field``."""
+           integer: bool = False, maximum: float | None = None) -> float:
+    """A scenario number (or ``pi`` expression), at most ``maximum`` if given; :class:`ScenarioError`
+    naming ``field``."""
     if isinstance(value, bool) or value is None:
         raise ScenarioError(field, f"expected a number, got {value!r}")
     if isinstance(value, str):
+        shown = value if len(value) <= 40 else value[:37] + "..."
+        if len(value) > _MAX_EXPR:
+            raise ScenarioError(field, f"cannot read {shown!r} as a number (longer than {_MAX_EXPR} characters)")
         try:
             v = _eval_expr(ast.parse(value, mode="eval"))
-        except (SyntaxError, ValueError, ZeroDivisionError, OverflowError) as exc:
-            raise ScenarioError(field, f"cannot read {value!r} as a number ({exc})") from None
+        except (SyntaxError, ValueError, ZeroDivisionError, OverflowError, TypeError) as exc:
+            raise ScenarioError(field, f"cannot read {shown!r} as a number ({exc})") from None
+        except (RecursionError, MemoryError):
+            raise ScenarioError(field, f"cannot read {shown!r} as a number (nested too deeply)") from None
     elif isinstance(value, (int, float)):
-        v = float(value)
+        try:
+            v = float(value)
+        except OverflowError:
+            raise ScenarioError(field, "must be finite, got an integer beyond the float range") from None
     else:
         raise ScenarioError(field, f"expected a number, got {type(value).__name__}")
     if not math.isfinite(v):
         raise ScenarioError(field, f"must be finite, got {v}")
+    if v and not MIN_MAGNITUDE <= abs(v) <= MAX_MAGNITUDE:  # squares and cubes of it stay finite and nonzero
+        raise ScenarioError(field, f"must be 0 or of magnitude {MIN_MAGNITUDE:g}..{MAX_MAGNITUDE:g}, got {v:g}")
     if positive and v <= 0:
         raise ScenarioError(field, f"must be > 0, got {v}")
     if nonneg and v < 0:
         raise ScenarioError(field, f"must be >= 0, got {v}")
     if integer and v != int(v):
         raise ScenarioError(field, f"must be an integer, got {v}")
+    if maximum is not None and v > maximum:
+        raise ScenarioError(field, f"must be <= {maximum:g}, got {v:g}")
     return v
 
 
-def integer(value: Any, field: str, *, positive: bool = False, nonneg: bool = False) -> int:
+def integer(value: Any, field: str, *, positive: bool = False, nonneg: bool = False,
+            maximum: int | None = None) -> int:
     """:func:`number` that must be integral, as an ``int``."""
-    return int(number(value, field, positive=positive, nonneg=nonneg, integer=True))
+    return int(number(value, field, positive=positive, nonneg=nonneg, integer=True, maximum=maximum))
 
 
 def numbers(value: Any, field: str, length: int | None = None) -> list[float]:

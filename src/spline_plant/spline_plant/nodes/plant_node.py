@@ -17,6 +17,7 @@ import numpy as np
 
 from spline_msgs_py import runtime, topics
 from spline_msgs_py.msg import Clock
+from spline_msgs_py.validate import integer_parameter, timeout_parameter
 
 from ..config import PlantConfig
 from ..description import describe
@@ -33,17 +34,17 @@ class PlantNode(runtime.Node):
         super().__init__("plant")
         self.cfg = declare_run_parameters(self)
         scn = self.cfg.scenario
-        wait_subs = int(self.declare_parameter(
-            "wait_for_subscribers", 1, "start once /plant/state has this many subscribers", read_only=True).value)
-        wait_cmd_pubs = int(self.declare_parameter(
+        wait_subs = integer_parameter(self.declare_parameter(
+            "wait_for_subscribers", 1, "start once /plant/state has this many subscribers", read_only=True))
+        wait_cmd_pubs = integer_parameter(self.declare_parameter(
             "wait_for_command_publishers", 0, "... and /controller/command this many publishers (so that the "
-            "first commands are not sent before the controller's writer knows this reader)", read_only=True).value)
+            "first commands are not sent before the controller's writer knows this reader)", read_only=True))
         wait_nodes = tuple(str(n) for n in self.declare_parameter(
             "wait_for_nodes", [""], "... and these nodes (by name) among the subscribers of /plant/state, "
             "e.g. ['recorder']: another subscriber (a `ros2 topic echo`) must not start the run before the "
             "recorder listens; [''] = none", read_only=True).value if n)
-        startup_timeout = float(self.declare_parameter(
-            "startup_timeout", 30.0, "give up waiting for subscribers after this [s]", read_only=True).value)
+        startup_timeout = timeout_parameter(self.declare_parameter(
+            "startup_timeout", 30.0, "give up waiting for subscribers after this [s]", read_only=True))
         self.gate = StartGate(wait_subs, wait_cmd_pubs, wait_nodes, startup_timeout, time.monotonic())
         safe = self.declare_parameter("safe_command", list(scn.realtime.safe_command or [0.0]),
                                       "command applied after command_timeout "
@@ -67,9 +68,9 @@ class PlantNode(runtime.Node):
         self._dt_ns = int(round(scn.timing.dt * 1e9))
         self._cpu0 = 0.0
         self.published = 0
-        max_retries = int(self.declare_parameter(
+        max_retries = integer_parameter(self.declare_parameter(
             "lockstep_retries", 5, "lockstep: resend x_k this many times (one per timeout) before "
-            "applying the safe command", read_only=True).value)
+            "applying the safe command", read_only=True))
         self.started = False
         period = 1.0 / self.cfg.rate_hz if self.cfg.mode == "realtime" else 0.05
         self.timer = self.create_timer(period, self.on_timer)
@@ -79,6 +80,8 @@ class PlantNode(runtime.Node):
         # lockstep: no command within max(command_timeout, 1 s) of wall time -> resend x_k, then the safe rule
         self.retry = LockstepRetry(max(self.cfg.command_timeout, 1.0), max_retries, time.monotonic())
         self._reported = False
+        self.error = ""  # why the run failed, for the final report (empty: it did not)
+        self.exit_code = 0
         self._late_log = Throttle(1.0)
 
     # -- helpers ---------------------------------------------------------------------------------
@@ -111,7 +114,9 @@ class PlantNode(runtime.Node):
         self._reported = True
         report = self.counters()
         report.update(self.latency.summary())
-        wall = time.monotonic() - self._t_first
+        wall = time.monotonic() - self._t_first if self.started else 0.0  # no run: no wall time
+        if self.error:
+            report["error"] = self.error
         report.update(wall_s=wall, steps_per_s=self.stepper.counters["steps"] / wall if wall > 0 else 0.0,
                       cpu_s=time.process_time(), cpu_s_run=time.process_time() - self._cpu0)
         print(json.dumps({"plant_done": report}), flush=True)
@@ -133,8 +138,10 @@ class PlantNode(runtime.Node):
                 {i.node_name for i in self.get_subscriptions_info_by_topic(topics.PLANT_STATE.name)}
                 if self.gate.nodes else frozenset())
         action = self.gate.poll(*seen, time.monotonic())
-        if action is GateAction.GIVE_UP:
-            self.get_logger().error(self.gate.shortfall(*seen))
+        if action is GateAction.GIVE_UP:  # a start-up failure: exit 1 with the reason in the report
+            self.error = f"start-up: {self.gate.shortfall(*seen)}"
+            self.exit_code = 1
+            self.get_logger().error(self.error)
             self.finish()
         if action is not GateAction.START:
             return False

@@ -4,6 +4,14 @@
 machine ``ros2 bag record -s mcap`` does the same job (the launch file uses it); this node is the
 embedded default. The bag survives a kill -9 of this process up to the last flush (0.5 s by
 default; ``spline-stack bag recover DIR`` repairs the unfinished file).
+
+Disk full or an I/O error while writing (see ``docs/recording.md``, "Disk full"): the recorder
+prints one line on stderr (``recorder: error: disk full at t = 33.2 s: ...``), puts
+``"error": "disk full at t = 33.2 s"`` (t: sample time of the last ``/plant/state`` in the bag)
+into its final JSON line, writes nothing more, releases the bag (so ``bag recover`` can repair
+it at once) and stays alive until the run ends, counting what it drops (``"recorder_dropped"``,
+per topic: handed to the writer but lost with the open chunk, or received after the failure).
+It then exits 1. Staying alive keeps the run's peers unchanged: the plant finishes its run.
 """
 from __future__ import annotations
 
@@ -14,7 +22,10 @@ import time
 
 from spline_msgs_py import runtime, topics
 from spline_msgs_py.bag import BagWriter
+from spline_msgs_py.bag.writer import BagWriteError
+from spline_msgs_py.convert import decode
 from spline_msgs_py.msg import schema_text
+from spline_msgs_py.validate import timeout_parameter
 from spline_msgs_py.node import ReadyReporter, declare_run_parameters, layouts_for
 
 from ..scenario import parse_document_sections
@@ -30,10 +41,10 @@ class RecorderNode(runtime.Node):
         bag = str(self.declare_parameter("bag", "", "output folder (must not exist)", read_only=True).value)
         if not bag:
             raise ValueError("bag: the output folder parameter is required")
-        split = float(self.declare_parameter("split_seconds", 30.0, "start a new MCAP file every [s]",
-                                             read_only=True).value)
-        flush = float(self.declare_parameter("flush_seconds", 0.5, "hand data to the OS at least every [s]",
-                                             read_only=True).value)
+        split = timeout_parameter(self.declare_parameter("split_seconds", 30.0, "start a new MCAP file every [s]",
+                                                         read_only=True))
+        flush = timeout_parameter(self.declare_parameter("flush_seconds", 0.5, "hand data to the OS at least every [s]",
+                                                         read_only=True))
         rosbag2_version = self.declare_parameter(
             "rosbag2_version", 9, "metadata.yaml format: 9 (Jazzy), 8 (pre-Jazzy), 5 (Humble's ros2 bag reads it)",
             read_only=True).value
@@ -49,6 +60,9 @@ class RecorderNode(runtime.Node):
             "outputs": json.dumps(list(plant.outputs.names)), "inputs": json.dumps(list(plant.inputs.names)),
             "scenario_yaml": scn.to_yaml(),
         }
+        self._state_layout = lay.state
+        self.error: str | None = None  # "disk full at t = 33.2 s" once writing failed
+        self.dropped: dict[str, int] = {}  # per topic: received, not in the bag
         self.writer = BagWriter(bag, split_seconds=split, flush_seconds=flush, metadata=meta,
                                 rosbag2_version=rosbag2_version)
         self._cpu0: list[float] = []  # CPU time at the first message (run CPU without start-up)
@@ -67,6 +81,7 @@ class RecorderNode(runtime.Node):
                                   {"history": q.history, "depth": q.depth, "reliability": q.reliability,
                                    "durability": q.durability})
             self.counts[spec.name] = 0
+            self.dropped[spec.name] = 0
             if spec is not topics.PLANT_STATE or not wait_for:
                 self._subscribe(spec)
         self.ready = ReadyReporter(self, lambda: True)
@@ -96,10 +111,42 @@ class RecorderNode(runtime.Node):
             now = time.time_ns()
             if not cpu0:
                 cpu0.append(time.process_time())
-            write(topic, now, bytes(data), now)
+            if self.error is not None:  # the bag failed: drop, count, go on
+                self.dropped[topic] += 1
+                return
+            try:
+                write(topic, now, bytes(data), now)
+            except BagWriteError as exc:
+                self._write_failed(exc)
+                self.dropped[topic] += 1
+                return
             counts[topic] += 1
 
         return on_raw
+
+    def _write_failed(self, exc: BagWriteError) -> None:
+        """Once: say why (stderr and the final report), release the bag, count the loss."""
+        n_state, last = self.writer.saved(topics.PLANT_STATE.name)
+        where = "before the first state was recorded"
+        if last is not None:
+            try:
+                where = f"at t = {decode(last, self._state_layout)[0]:.1f} s"
+            except Exception:  # noqa: BLE001 - the state was recorded as received, whatever it was
+                where = f"after {n_state} states"
+        what = "disk full" if exc.disk_full else f"I/O error ({exc.strerror or exc})"
+        self.error = f"{what} {where}"
+        # messages handed to the writer after its last complete chunk are lost with the failure
+        for name in self.counts:
+            saved = self.writer.saved(name)[0]
+            self.dropped[name] = self.counts[name] - saved
+            self.counts[name] = saved
+        try:
+            self.writer.finish()  # releases the directory lock: `bag recover` may run now
+        except BagWriteError:
+            pass
+        print(f"recorder: error: {self.error}: {exc}; dropping every message from now on",
+              file=sys.stderr, flush=True)
+        self.exit_code = 1  # runtime.run returns it: the run failed
 
     def destroy_node(self) -> None:
         if not hasattr(self, "writer"):  # start-up failed before the bag existed
@@ -112,10 +159,17 @@ class RecorderNode(runtime.Node):
                 runtime.spin_once(self, timeout_sec=0.05)
         except Exception:  # noqa: BLE001 - shutting down; finalising the bag matters more
             pass
-        self.writer.finish()
+        if self.error is None:
+            try:
+                self.writer.finish()
+            except BagWriteError as exc:  # the summary or footer did not fit
+                self._write_failed(exc)
         cpu = time.process_time()
-        print(json.dumps({"recorder_done": self.counts, "recorder_cpu_s": cpu,
-                          "recorder_cpu_s_run": cpu - (self._cpu0[0] if self._cpu0 else 0.0)}), flush=True)
+        report = {"recorder_done": self.counts, "recorder_cpu_s": cpu,
+                  "recorder_cpu_s_run": cpu - (self._cpu0[0] if self._cpu0 else 0.0)}
+        if self.error is not None:
+            report.update(error=self.error, recorder_dropped=self.dropped)
+        print(json.dumps(report), flush=True)
         super().destroy_node()
 
 

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from spline_msgs_py.validate import finite_fields, finite_number
+from spline_msgs_py.validate import MAX_ORDER, check_coefficients, finite_fields, finite_number
 
 from ...bspline import TensorBSplineBasis, UniformBSplineBasis
 from .envelope import JetEnvelope
@@ -72,6 +72,10 @@ class JetSplineSpec:
             if isinstance(v, bool) or not isinstance(v, (int, float, np.integer)) or int(v) != v or v < 1:
                 raise ValueError(f"{name}: must be an integer >= 1, got {v!r}")
             object.__setattr__(self, name, int(v))
+        if self.k > MAX_ORDER:
+            raise ValueError(f"k: order must be <= {MAX_ORDER}, got {self.k}")
+        for axes in (("n_v", "n_alpha_N"), ("n_u", "n_alpha_s")):  # the tensor products' sizes, before allocating
+            check_coefficients(", ".join(axes), math.prod(getattr(self, a) + self.k - 1 for a in axes))
         finite_fields(self, ("theta0_N", "theta0_s", "gamma_N", "gamma_s", "lower_N", "upper_N",
                              "lower_s", "upper_s", "kappa_min"))
         if self.gamma_N <= 0 or self.gamma_s <= 0:
