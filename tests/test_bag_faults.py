@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import example, HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.configuration import set_hypothesis_home_dir
 from mcap.writer import Writer
@@ -186,6 +186,9 @@ def test_truncation_at_every_chunk_boundary_and_inside_each_record(stack_bag, tm
 
 @settings(max_examples=60, **HYPOTHESIS)
 @given(flips=st.lists(st.tuples(st.integers(0, SIZE_HINT), st.integers(0, 7)), min_size=1, max_size=3))
+# found by this test: the first chunk's header and DataEnd's length field flipped, so the
+# channel definitions survive only in the summary, which the damaged length had moved
+@example(flips=[(774, 0), (25550, 0)])
 def test_recover_salvages_every_intact_chunk_after_bit_flips(stack_bag, tmp_path, flips):
     size = _data_file(stack_bag).stat().st_size
     flips = tuple((o % size, b) for o, b in flips)

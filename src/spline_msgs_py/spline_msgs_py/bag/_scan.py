@@ -551,6 +551,12 @@ def scan(path: str | os.PathLike[str], *, messages: bool = True) -> FileScan:
                 if crc and zlib.crc32(memoryview(data)[:pos]) != crc:
                     s.problem("crc", pos, f"data section CRC mismatch (stored {crc:#010x}, "
                               f"computed {zlib.crc32(memoryview(data)[:pos]):#010x})")
+                if length != 4 and (looks_final and int.from_bytes(
+                        data[footer_at + 9:footer_at + 17], "little") == pos + 13):
+                    # DataEnd's content is its 4-byte CRC; a damaged length field would move
+                    # the summary, and the footer says where it really starts
+                    s.problem("corrupt", pos, f"DataEnd record at byte {pos} claims {length} bytes, not 4")
+                    end = pos + 13
                 in_summary = True
                 summary_start = end
         except _Bad as exc:
