@@ -189,6 +189,7 @@ def test_truncation_at_every_chunk_boundary_and_inside_each_record(stack_bag, tm
 # found by this test: the first chunk's header and DataEnd's length field flipped, so the
 # channel definitions survive only in the summary, which the damaged length had moved
 @example(flips=[(774, 0), (25550, 0)])
+@example(flips=[(774, 0), (25562, 0)])
 def test_recover_salvages_every_intact_chunk_after_bit_flips(stack_bag, tmp_path, flips):
     size = _data_file(stack_bag).stat().st_size
     flips = tuple((o % size, b) for o, b in flips)
@@ -219,10 +220,15 @@ def test_recover_salvages_every_intact_chunk_after_bit_flips(stack_bag, tmp_path
     assert set(got) <= set(MESSAGES)  # never a changed message
     framing_intact = not any(o < (clean.data_end or 0) and not any(
         c.offset + 9 <= o < c.offset + c.length for c in clean.chunks) for o, _ in flips)
-    if framing_intact:
+    # the channel definitions live in the first chunk and in the summary: with both hit, the
+    # messages of intact chunks cannot be given a topic, and the report must say so instead
+    definitions_lost = clean.chunks[0].offset in hit and any(o >= (clean.data_end or 0) for o, _ in flips)
+    if framing_intact and definitions_lost and not set(expected) <= set(got):
+        assert any(item.offset == -1 and "channel definition" in item.reason for item in f.lost), f.lost
+    elif framing_intact:
         assert set(expected) <= set(got)  # every chunk no flip touched is salvaged
     lost_known = f.lost_messages
-    if lost_known is not None and framing_intact:
+    if lost_known is not None and framing_intact and not definitions_lost:
         assert lost_known == len(MESSAGES) - len(got)
     for item in f.lost:
         if item.start_ns is not None and item.counts is not None and item.offset in hit:
