@@ -10,6 +10,7 @@ says it cannot, after which reading works or fails with one line.
 from __future__ import annotations
 
 import hashlib
+import os
 import shutil
 import subprocess
 import sys
@@ -137,7 +138,10 @@ def _read_all(directory: Path) -> list[tuple[str, int, bytes]]:
 SIZE_HINT = 40_000  # bytes; offsets are taken modulo the real size
 # nothing of hypothesis's in the checkout (no example database, its caches in the temp folder)
 set_hypothesis_home_dir(Path(tempfile.gettempdir()) / "spline_stack_hypothesis")
+# derandomized: every run explores the same examples, so a CI failure reproduces;
+# SPLINE_STACK_HYPOTHESIS_RANDOM=1 explores new ones (how the two explicit examples were found)
 HYPOTHESIS = {"deadline": None, "database": None,
+              "derandomize": not os.environ.get("SPLINE_STACK_HYPOTHESIS_RANDOM"),
               "suppress_health_check": [HealthCheck.function_scoped_fixture]}
 
 
