@@ -39,6 +39,10 @@ from spline_msgs_py.validate import (
 from spline_stack.cli import main
 from spline_stack.scenario import list_scenarios, load_scenario
 
+# derandomized: every run explores the same examples, so a CI failure reproduces;
+# SPLINE_STACK_HYPOTHESIS_RANDOM=1 explores new ones
+_DERANDOMIZE = not os.environ.get("SPLINE_STACK_HYPOTHESIS_RANDOM")
+
 HELPERS = Path(__file__).parent / "helpers"
 SCN = "intro_spline_adaptive"
 INF, NAN = math.inf, math.nan
@@ -310,7 +314,7 @@ def mutated_scenarios(draw):
 FUZZ_SAMPLES, FUZZ_COEFFICIENTS = 200_000, 20_000
 
 
-@settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+@settings(max_examples=250, deadline=None, derandomize=_DERANDOMIZE, suppress_health_check=[HealthCheck.too_slow,
                                                                  HealthCheck.function_scoped_fixture])
 @given(case=mutated_scenarios())
 def test_fuzz_scenario_files_load_or_name_a_field(tmp_path, case):
@@ -344,7 +348,7 @@ PARAM_VALUES = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.inte
                                           MAX_TIMEOUT, 0.001, 0.5, 1.0]))
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=300, deadline=None, derandomize=_DERANDOMIZE)
 @given(name=st.sampled_from(["duration", "rate_hz", "command_timeout"]), value=PARAM_VALUES)
 def test_fuzz_run_parameters(name, value):
     with limits(samples=FUZZ_SAMPLES):
@@ -358,7 +362,7 @@ def test_fuzz_run_parameters(name, value):
     assert round(cfg.duration / cfg.scenario.timing.dt) + 1 <= FUZZ_SAMPLES
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=300, deadline=None, derandomize=_DERANDOMIZE)
 @given(value=PARAM_VALUES, reader=st.sampled_from(["timeout", "integer", "number"]))
 def test_fuzz_parameter_readers(value, reader):
     param = SimpleNamespace(name="some_param", value=value)
