@@ -121,26 +121,24 @@ def _size_text(count: float) -> str:
     return f"{b:.3g} ZB"
 
 
+def _check_count(name: str, count: float, what: str, per: str, limit: int, how: str) -> int:
+    if not math.isfinite(count) or count > limit:
+        shown = f"{count:.4g}" if math.isfinite(count) else "too many"
+        raise ValueError(f"{name}: needs {shown} {what} ({_size_text(count)} per {per}), more than "
+                         f"the limit of {limit} (raise it with {how})")
+    return int(count)
+
+
 def check_samples(name: str, count: float, what: str = "samples") -> int:
     """``count`` (the samples a field asks for) as an ``int`` if within :func:`max_samples`; else a
     :class:`ValueError` naming ``name``, the estimated memory and how to raise the limit. Call it
     *before* allocating."""
-    limit = max_samples()
-    if not math.isfinite(count) or count > limit:
-        shown = f"{count:.4g}" if math.isfinite(count) else "too many"
-        raise ValueError(f"{name}: needs {shown} {what} ({_size_text(count)} per float64 column), more than "
-                         f"the limit of {limit} (raise it with {MAX_SAMPLES_ENV} or --max-samples)")
-    return int(count)
+    return _check_count(name, count, what, "float64 column", max_samples(), f"{MAX_SAMPLES_ENV} or --max-samples")
 
 
 def check_coefficients(name: str, count: float) -> int:
     """Like :func:`check_samples`, for the coefficients of one spline (:func:`max_coefficients`)."""
-    limit = max_coefficients()
-    if not math.isfinite(count) or count > limit:
-        shown = f"{count:.4g}" if math.isfinite(count) else "too many"
-        raise ValueError(f"{name}: needs {shown} coefficients ({_size_text(count)} per vector), more than "
-                         f"the limit of {limit} (raise it with {MAX_COEFFICIENTS_ENV})")
-    return int(count)
+    return _check_count(name, count, "coefficients", "vector", max_coefficients(), MAX_COEFFICIENTS_ENV)
 
 
 # -- node parameters -------------------------------------------------------------------------------
