@@ -178,18 +178,18 @@ def test_a_bad_gain_value_raises_naming_the_gain_and_changes_nothing(value, why)
 
 
 def test_an_unstable_leakage_step_is_refused_for_the_control_period():
-    scn = load_scenario("slosh_gimbal_track")  # dt = 0.01, v_z.f_hat: gamma 50, sigma 0.001
+    scn = load_scenario("slosh_gimbal_track")  # dt = 0.01, v_z.f_hat: gamma 100, sigma 0.001
     ctl = scn.build_controller()
     before = ctl.tunables()
     with pytest.raises(ValueError, match=r"^v_z\.f_hat\.sigma: dt \* gamma \* sigma = 1 >= 1"):
-        ctl.set_tunable("v_z.f_hat.sigma", 2.0, dt=scn.dt)
+        ctl.set_tunable("v_z.f_hat.sigma", 1.0, dt=scn.dt)
     with pytest.raises(ValueError, match=r"^v_z\.f_hat\.gamma: dt \* gamma \* sigma"):
         ctl.set_tunable("v_z.f_hat.gamma", 1e5, dt=scn.dt)
     with pytest.raises(ValueError, match=r"^v_z\.bound\.sigma: dt \* gamma \* sigma"):
         ctl.set_tunable("v_z.bound.sigma", 100.0, dt=scn.dt)
     assert ctl.tunables() == before
-    ctl.set_tunable("v_z.f_hat.sigma", 1.0, dt=scn.dt)
-    assert ctl.bank.member(ctl._fm[0]).sigma == 1.0 == ctl.tunables()["v_z.f_hat.sigma"]
+    ctl.set_tunable("v_z.f_hat.sigma", 0.5, dt=scn.dt)
+    assert ctl.bank.member(ctl._fm[0]).sigma == 0.5 == ctl.tunables()["v_z.f_hat.sigma"]
 
 
 @pytest.mark.parametrize("dims", [1, 2])

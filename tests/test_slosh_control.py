@@ -54,10 +54,10 @@ def attitude_hold(d: dict) -> None:
 
 #: The gimbal scenarios ship the tilt-free reference (docs 4.8): it removes the settled tilt, so
 #: over the settled window psi ~ 1e-5 rad and the psi-dependent part of f, which the frozen twin
-#: cannot cancel, is not excited; both runs sit at ~1e-5 m/s / ~1e-6 rad, 20-600x below the
-#: goals, and their ratio says nothing about adaptation (measured 2.5 / 10, frozen better). The
-#: adaptive-beats-frozen property is checked where the uncertainty is excited: on the same
-#: scenarios with the attitude-hold reference (``attitude_hold``).
+#: cannot cancel, is hardly excited; both runs sit near their floors (~1e-6 m/s / ~1e-7 rad,
+#: adaptive 0.3-0.9x frozen, docs 4.9; tests/test_slosh_damping.py checks adaptive <= frozen
+#: there). The margin this test asks for (0.35x) is checked where the uncertainty is excited: on
+#: the same scenarios with the attitude-hold reference (``attitude_hold``).
 ATTITUDE_HOLD = {"slosh_gimbal_track", "slosh_multimass_robust", "slosh_multimass_heavy_robust"}
 
 # (scenario, tracked output indices, max ratio adaptive/frozen of rms_e_settled, horizon [s] or None)
@@ -163,16 +163,24 @@ def test_slosh_siso_sin_sampled_loop_converges_at_first_order_in_dt():
 
 
 # ----------------------------------------------------------------------------- bank
-@pytest.mark.parametrize("dims,sigma", [(1, 0.0), (1, 0.2), (2, 0.0), (2, 0.2), (3, 0.1), (4, 0.0)])
-def test_spline_bank_matches_adaptive_spline_sample_by_sample(dims, sigma):
+@pytest.mark.parametrize("dims,sigma,nu,d0,deadzone", [
+    (1, 0.0, 0.0, 0.0, "smooth"), (1, 0.2, 0.0, 0.0, "smooth"), (2, 0.0, 0.0, 0.0, "smooth"),
+    (2, 0.2, 0.0, 0.0, "smooth"), (3, 0.1, 0.0, 0.0, "smooth"), (4, 0.0, 0.0, 0.0, "smooth"),
+    (2, 0.0, 0.0, 3.0, "smooth"), (2, 0.1, 0.0, 3.0, "switch"), (1, 0.0, 0.05, 0.0, "smooth"),
+    (2, 0.1, 0.05, 2.0, "smooth"), (2, 0.0, 5.0, 0.0, "smooth")])
+def test_spline_bank_matches_adaptive_spline_sample_by_sample(dims, sigma, nu, d0, deadzone):
+    """Every law the bank runs (gradient, sigma- and e-modification, both dead zones; nu = 5
+    makes dt gamma nu |s| > 1 on some samples, the floored leakage) is AdaptiveSpline.adapt's,
+    with the dead zone and e-modification reading the error s (not the signal s v)."""
     rng = np.random.default_rng(10 + dims)
     axes = [UniformBSplineBasis(-1, 1, 4), UniformBSplineBasis(0, 2, 3), UniformBSplineBasis(-2, 1, 2, 3),
             UniformBSplineBasis(-1, 1, 1)][:dims]
     basis = axes[0] if dims == 1 else TensorBSplineBasis(axes)
     size = basis.size
-    specs = [dict(theta0=rng.uniform(-0.5, 0.5, size), gamma=3.0, lower=-1.0, upper=1.0, sigma=sigma),
+    laws = dict(sigma=sigma, nu=nu, d0=d0, deadzone=deadzone)
+    specs = [dict(theta0=rng.uniform(-0.5, 0.5, size), gamma=3.0, lower=-1.0, upper=1.0, **laws),
              dict(theta0=0.3, gamma=0.5, lower=rng.uniform(-2, -0.5, size), upper=rng.uniform(0.5, 2, size),
-                  sigma=sigma)]
+                  **laws)]
     ref = [AdaptiveSpline(basis, **s) for s in specs]
     bank = SplineBank([(AdaptiveSpline(basis, **s), tuple(range(dims))) for s in specs])
     for _ in range(400):
@@ -181,9 +189,10 @@ def test_spline_bank_matches_adaptive_spline_sample_by_sample(dims, sigma):
         want = [r(np.array(z)) if dims > 1 else r(z[0]) for r in ref]
         np.testing.assert_allclose(vals, want, rtol=1e-12, atol=1e-13)
         sig = list(rng.normal(0, 5, 2))
-        bank.adapt(0.01, sig)
-        for r, s in zip(ref, sig):
-            r.adapt_sigma(0.01, s)
+        err = [sig[0], sig[1] * rng.uniform(0.2, 2.0)]  # member 1: a g law, signal = s v
+        bank.adapt(0.01, sig, err)
+        for r, s, e in zip(ref, sig, err):
+            r.adapt(0.01, s, e)
         for j, r in enumerate(ref):
             np.testing.assert_allclose(bank.theta(j), r.theta, rtol=1e-11, atol=1e-13)
     assert bank.in_boxes()
@@ -563,12 +572,16 @@ def test_lyapunov_function_decreases_as_derived_on_an_ideal_two_output_plant(g_g
     # k_theta = 2 (the shipped 6 makes the O((k dt)^2) one-step residual 9x larger than the
     # monotonicity tolerance below was set for; the identity itself does not depend on k)
     p["channels"][1]["k"] = 2.0
+    # the identity is the plain gradient law's: no leakage, no dead zone (the shipped v_z laws stop
+    # while |s| <= d0, where V' = -k s^2 - s theta_tilde^T phi need not be negative); f gains 50
+    # and 10 (the shipped 150 and 20 make the one-step Euler residual, O(dt^2 gamma |phi|^2 s^2),
+    # larger than the monotonicity tolerance below; the identity does not depend on gamma)
     for i, ch in enumerate(p["channels"]):
         ch.pop("bound")
         ch["kinematic"] = False
-        ch["f_hat"].update(sigma=0.0)
+        ch["f_hat"].update(sigma=0.0, d0=0.0, gamma=(50.0, 10.0)[i])
         for j, g in enumerate(ch["g_hat"]):
-            g.update(sigma=0.0, lower=box_lo[i][j], upper=box_hi[i][j], theta0=0.5 * (lo[i][j] + hi[i][j]),
+            g.update(sigma=0.0, d0=0.0, lower=box_lo[i][j], upper=box_hi[i][j], theta0=0.5 * (lo[i][j] + hi[i][j]),
                      gamma=g_gain)
     # the two outputs' reference: v_z_d = 0.3 sin 0.2t, theta_d = 0 (the ideal plant has no v_x to
     # pitch against); the damping term with the tilt c_q = -0.2304 of that reference (docs 4.7)

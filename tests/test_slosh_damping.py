@@ -10,6 +10,9 @@ tilt psi_qs = -a_z / a_x that the lateral acceleration of the v_z manoeuvre dema
 attitude-hold reference of section 4.7 a floor above 1e-3 rad for any controller that also holds
 theta; the shipped tilt-free reference of section 4.8 removes it, tests/test_slosh_tilt_free.py);
 tracking stays within the stated bounds; malformed ``slosh_damping`` fields fail naming the field.
+Section 4.9: on the shipped reference the adaptive runs are no worse than their frozen twins on
+settled psi, v_z, theta and on whole-run v_z, theta; the v_z laws' dead zone holds their estimates
+over the settled window, theta's laws (no dead zone) keep learning.
 """
 from __future__ import annotations
 
@@ -169,16 +172,21 @@ def test_full_order_three_mode_model_is_stable_with_the_damped_first_mode():
 _RUNS: dict[str, tuple] = {}
 
 
+def _built(name: str, mutate=None):
+    """(scenario, plant, controller) of a shipped scenario, ``mutate`` applied to its document."""
+    d = copy.deepcopy(_raw(name))
+    if mutate is not None:
+        mutate(d)
+    scn = parse_scenario(d, name)
+    plant = scn.build_plant()
+    return scn, plant, scn.build_controller(describe(plant))
+
+
 def _run(name: str, mutate=None, key: str | None = None):
     """(metrics, result, plant) of a shipped scenario (cached per module)."""
     key = key or name
     if key not in _RUNS:
-        d = copy.deepcopy(_raw(name))
-        if mutate is not None:
-            mutate(d)
-        scn = parse_scenario(d, name)
-        plant = scn.build_plant()
-        ctl = scn.build_controller(describe(plant))
+        scn, plant, ctl = _built(name, mutate)
         res = simulate(plant, ctl, scn.build_reference(), duration=scn.duration, dt=scn.dt, x0=scn.x0(plant),
                        substeps=scn.substeps)
         _RUNS[key] = (scenario_metrics(scn, res), res, plant, scn)
@@ -259,8 +267,9 @@ def test_damped_tracking_stays_within_its_bounds_and_beats_frozen(name):
     term: 2.32e-4 m/s, 1.43e-4 rad; the damped design with k_theta = 6 is below both, docs 4.7),
     on the shipped (tilt-free) and the attitude-hold reference; with the attitude-hold reference,
     where the settled tilt excites the psi-dependent f the frozen twin cannot cancel, both are
-    < 0.35x the frozen twin's (which uses the same law). On the tilt-free reference that ratio is
-    not meaningful (both at ~1e-5 m/s, ~1e-6 rad; docs 4.8)."""
+    < 0.35x the frozen twin's (which uses the same law). On the tilt-free reference both sit near
+    their floors (~1e-6 m/s, ~1e-7 rad) and the ordering is checked without a margin below
+    (docs 4.9)."""
     for key, mut in ((name, None), (name + ":hold", _attitude_hold)):
         m, *_ = _run(name, mut, key)
         vz, th = m["rms_e_settled"][0], m["rms_e_settled"][1]
@@ -379,3 +388,102 @@ def test_tilt_floor_of_the_reference_is_above_the_psi_goal():
     beta = 2.8e-4 * math.sqrt(2)   # theta = beta sin(0.2 t): theta_dot v_x in phase with v_z_d'
     floor = _rms((acc - 0.2 * beta * np.cos(0.2 * t) * v_x) / mdl.a_x)
     assert floor == pytest.approx(7.3e-3, rel=0.01) and floor > 1e-3
+
+
+# ----------------------------------------------------------------------------- adaptive vs frozen
+DEAD_ZONE = ["slosh_gimbal_track", "slosh_multimass_robust", "slosh_multimass_heavy_robust"]
+
+
+@pytest.mark.parametrize("name", DEAD_ZONE)
+def test_adaptive_is_no_worse_than_its_frozen_twin_settled_and_over_the_whole_run(name):
+    """On the shipped (tilt-free) reference: settled psi (t >= 30 s) <= 1e-3 rad, v_z <= 4.6e-4 m/s,
+    theta <= 2.8e-4 rad, and the adaptive run's settled rms of psi, v_z and theta, and its whole-run
+    rms of v_z and theta, are each no larger than its frozen twin's (docs 4.9)."""
+    m, res, _, scn = _run(name)
+    mf, resf, _, _ = _run(name + "_frozen")
+    k, kf = res.t >= scn.settle_time, resf.t >= scn.settle_time
+    psi, psi_f = _rms(_psi(res)[k]), _rms(_psi(resf)[kf])
+    assert psi <= 1e-3 and m["rms_e_settled"][0] <= 4.6e-4 and m["rms_e_settled"][1] <= 2.8e-4
+    assert psi <= psi_f, (psi, psi_f)
+    for i in (0, 1):
+        assert m["rms_e_settled"][i] <= mf["rms_e_settled"][i], (m["outputs"][i], m["rms_e_settled"], mf["rms_e_settled"])
+        assert m["rms_e"][i] <= mf["rms_e"][i], (m["outputs"][i], m["rms_e"], mf["rms_e"])
+
+
+def _spec(d: dict, ch: int, key: str, j: int = 0) -> dict:
+    c = d["controller"]["params"]["channels"][ch]
+    return c["f_hat"] if key == "f_hat" else c["g_hat"][j]
+
+
+def test_v_z_laws_carry_the_dead_zone_and_theta_laws_none():
+    """The shipped d0 = 1e-4 m/s sits on every v_z estimate (f_hat and both g_hat) and on no theta
+    estimate; the twins share it (tests/test_scenarios.py checks the twins field by field)."""
+    for name in DEAD_ZONE:
+        d = _raw(name)
+        assert all(_spec(d, 0, k, j).get("d0") == 1e-4 for k, j in (("f_hat", 0), ("g_hat", 0), ("g_hat", 1)))
+        assert all(_spec(d, 1, k, j).get("d0", 0.0) == 0.0 for k, j in (("f_hat", 0), ("g_hat", 0), ("g_hat", 1)))
+
+
+def _estimates_at(name: str, times: tuple[float, ...], mutate=None):
+    """The bank's coefficients (per member) just before the samples at ``times`` and the channels'
+    s over the run."""
+    scn, plant, ctl = _built(name, mutate)
+    snaps: dict[float, list[np.ndarray]] = {}
+    s_log: list[list[float]] = []
+    compute = ctl.compute
+
+    def spy(t, dt, x, r):
+        for tk in times:
+            if abs(t - tk) < 0.5 * dt:
+                snaps[tk] = [ctl.bank.theta(j) for j in range(ctl.bank.size)]
+        u = compute(t, dt, x, r)
+        s_log.append(list(ctl.sliding))
+        return u
+
+    ctl.compute = spy
+    res = simulate(plant, ctl, scn.build_reference(), duration=scn.duration, dt=scn.dt, x0=scn.x0(plant),
+                   substeps=scn.substeps)
+    return ctl, snaps, np.array(s_log), res, scn
+
+
+def test_dead_zone_holds_the_v_z_estimates_after_the_transient_and_theta_keeps_learning():
+    """slosh_gimbal_track: d0 = 1e-4 m/s is above every settled |s_vz| (measured max 7.1e-5) and
+    1/870 of the initial one (0.087), so the v_z laws run in the transient and are off over the
+    whole settled window: the v_z estimates at 30 s and 60 s are equal bit for bit, while the theta
+    f_hat (no dead zone: its law is the only integral action theta's s has) still moves."""
+    ctl, snaps, s, res, scn = _estimates_at("slosh_gimbal_track", (30.0, 59.99))
+    k = res.t >= scn.settle_time
+    assert np.max(np.abs(s[k, 0])) < 1e-4 < 0.01 * np.max(np.abs(s[:, 0]))
+    m_vz = [ctl._fm[0], *ctl._gm[0]]
+    for j in range(ctl.bank.size):
+        same = np.array_equal(snaps[30.0][j], snaps[59.99][j])
+        assert same == (j in m_vz), (j, snaps[30.0][j] - snaps[59.99][j])
+
+
+def test_a_dead_zone_wider_than_every_s_makes_the_run_its_frozen_twin_bit_for_bit():
+    """The dead zone stops the whole law (leakage included) and reads the channel's s (not s v):
+    with d0 above max |s| on every estimate, nothing adapts and the run equals the frozen twin's
+    (the adaptive bounds removed from both: they have no dead zone)."""
+    def wide(d):
+        for c in d["controller"]["params"]["channels"]:
+            c.pop("bound")
+            for spec in [c["f_hat"], *c["g_hat"]]:
+                spec["d0"] = 10.0
+        d["timing"]["duration"], d["settle_time"] = 10.0, 5.0
+
+    _, _, _, a, _ = _estimates_at("slosh_gimbal_track", (), wide)
+    _, _, _, f, _ = _estimates_at("slosh_gimbal_track_frozen", (), wide)
+    np.testing.assert_array_equal(a.x, f.x)
+    np.testing.assert_array_equal(a.u, f.u)
+
+
+@pytest.mark.parametrize("mutate,field", [
+    (lambda d: _spec(d, 0, "f_hat").__setitem__("d0", -1e-4), "controller.params.channels[0].f_hat.d0"),
+    (lambda d: _spec(d, 0, "g_hat", 1).__setitem__("d0", "wide"), "controller.params.channels[0].g_hat[1].d0"),
+    (lambda d: _spec(d, 1, "f_hat").__setitem__("deadzone", "soft"), "controller.params.channels[1].f_hat.deadzone"),
+    (lambda d: _spec(d, 1, "g_hat").__setitem__("nu", -0.1), "controller.params.channels[1].g_hat[0].nu"),
+])
+def test_malformed_dead_zone_fields_fail_naming_the_field(mutate, field):
+    with pytest.raises(ScenarioError) as ei:
+        _build(mutate)
+    assert ei.value.field == field, str(ei.value)

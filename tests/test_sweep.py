@@ -109,8 +109,8 @@ def test_yaml_aliases_are_not_shared_between_varied_copies():
     doc = spec.scenario_for(0)
     g = doc["controller"]["params"]["channels"]
     assert 0.02 <= g[0]["g_hat"][0]["gamma"] <= 0.03
-    assert g[0]["g_hat"][1]["gamma"] == 0.01  # merged from the same anchor, untouched
-    assert spec.scenario_data["controller"]["params"]["channels"][0]["g_hat"][0]["gamma"] == 0.01
+    assert g[0]["g_hat"][1]["gamma"] == 0.002  # merged from the same anchor, untouched
+    assert spec.scenario_data["controller"]["params"]["channels"][0]["g_hat"][0]["gamma"] == 0.002
     parse_scenario(doc)  # the varied document is a valid scenario
 
 

@@ -25,7 +25,12 @@ first mode is "measured"); ``psi_dot = theta_f_dot - theta_dot`` on the SISO mod
 Spline specs are :func:`~.common.build_approximator` specs plus ``inputs: [feature, ...]``::
 
     {type: spline, inputs: [psi, psi_dot], axes: [{domain: [-0.3, 0.3], n: 4}, {...}],
-     theta0: 0.0, gamma: 1.0, lower: -1, upper: 1, sigma: 0.0}
+     theta0: 0.0, gamma: 1.0, lower: -1, upper: 1, sigma: 0.0, nu: 0.0, d0: 0.0, deadzone: smooth}
+
+(validated there; errors name the field). ``nu`` (e-modification) and the dead zone ``d0`` look at
+the channel's sliding variable ``s``, also for a ``g_hat`` whose gradient signal is ``s v``: the
+controller's bank runs :meth:`~..adaptation.AdaptiveSpline.adapt`'s discrete law
+(``docs/slosh_control.md`` section 4.9).
 """
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 name: slosh_gimbal_track_frozen
-description: "Frozen twin (adaptation off) of slosh_gimbal_track. Sec 5.2: reduced-order gimbal model (v_x(t) = a_x t), v_z tracks 0.3 sin(0.2 t) m/s by pitching (tilt-free reference: theta_d' v_x = v_z_d' after 7.85 s) from theta0 = 2 deg, psi0 = 5 deg; sigma-modified spline laws with the u_j factor, tanh adaptive bounds, null-space allocation of (delta, F_T, M) (docs/slosh_control.md)."
+description: "Frozen twin (adaptation off) of slosh_gimbal_track. Sec 5.2: reduced-order gimbal model (v_x(t) = a_x t), v_z tracks 0.3 sin(0.2 t) m/s by pitching (tilt-free reference: theta_d' v_x = v_z_d' after 7.85 s) from theta0 = 2 deg, psi0 = 5 deg; sigma-modified spline laws with the u_j factor (a dead zone on the v_z laws), tanh adaptive bounds, null-space allocation of (delta, F_T, M) (docs/slosh_control.md)."
 figures: ["Fig 5.7", "Fig 5.8", "Fig 5.9", "Fig 5.10", "Fig 5.11"]
 plant:
   model: slosh_gimbal           # reduced order (5.62)-(5.69); outputs v_z, theta, psi
@@ -25,12 +25,17 @@ controller:
         k: 1.0
         accel_scale: 0.1        # v_z_dot typical size [m/s^2]
         kinematic: true         # v_z_dot = theta_dot v_x + a_z: the theta_dot v_x part is known
+        # Dead zone d0 = 1e-4 m/s on s (v_z's laws only, smooth: they stop while |s| <= d0): above
+        # the settled |s| (<= 7.1e-5, mostly the integral's constant offset), 1/870 of the initial
+        # 0.087, so the v_z estimates learn in the transient (until 12-22 s) and then hold (docs 4.9).
         f_hat: {inputs: [psi, psi_dot], axes: [{domain: [-0.25, 0.25], n: 4, k: 4}, {domain: [-0.6, 0.6], n: 3, k: 4}],
-                theta0: 0.0, gamma: 50.0, lower: -1.0, upper: 1.0, sigma: 0.001}
+                theta0: 0.0, gamma: 100.0, lower: -1.0, upper: 1.0, sigma: 0.001, d0: 1.0e-4}
         # Priors: the vehicle without fuel (m_f -> 0): g(F_z) = 1/m, g(M_c) = -b/I.
         # True at psi = 0: 1.58e-3 and -2.85e-3. Boxes keep the signs (see the determinant bound).
+        # The priors are 1.3x the truth in every entry but g_theta(F_z), so their ratios (which set
+        # how much of the moment leaks into v_z) are right; slow g laws keep them (docs 4.9).
         g_hat:
-          - &g {inputs: [psi], domain: [-0.25, 0.25], n: 2, k: 4, theta0: 2.08e-3, gamma: 0.01, lower: 5.0e-4, upper: 4.0e-3, sigma: 0.001}
+          - &g {inputs: [psi], domain: [-0.25, 0.25], n: 2, k: 4, theta0: 2.08e-3, gamma: 0.002, lower: 5.0e-4, upper: 4.0e-3, sigma: 0.001, d0: 1.0e-4}
           - {<<: *g, theta0: -3.75e-3, lower: -6.0e-3, upper: -1.0e-3}
         bound: {gamma: 1.0, epsilon: 0.05, sigma: 0.1, eta0: 0.0, upper: 0.5}
         # Slosh damping (docs 4.7): s += a (psi - c_q v_z_d'). On s = 0 the lateral velocity follows
@@ -46,12 +51,14 @@ controller:
                                 # grows to 260 m/s x theta_dot) out of v_z; k = 2 gave 7x the v_z error
                                 # once the slosh is damped (docs 4.7)
         accel_scale: 0.01
+        # No dead zone here: theta's s has no integral term, and the f_hat law running on the
+        # settled s is what removes the learned f_hat's bias at psi = 0 (docs 4.9).
         f_hat: {inputs: [psi, psi_dot], axes: [{domain: [-0.25, 0.25], n: 4, k: 4}, {domain: [-0.6, 0.6], n: 3, k: 4}],
-                theta0: 0.0, gamma: 10.0, lower: -0.2, upper: 0.2, sigma: 0.001}
+                theta0: 0.0, gamma: 17.0, lower: -0.2, upper: 0.2, sigma: 0.001}
         # Priors (no fuel): g(F_z) = 0, g(M_c) = 1/I. True at psi = 0: 2.43e-4 and 2.06e-3.
         g_hat:
-          - {<<: *g, theta0: 0.0, lower: 0.0, upper: 1.0e-3}
-          - {<<: *g, theta0: 2.5e-3, lower: 1.0e-3, upper: 4.0e-3}
+          - {<<: *g, theta0: 0.0, lower: 0.0, upper: 1.0e-3, gamma: 0.001, d0: 0.0}
+          - {<<: *g, theta0: 2.5e-3, lower: 1.0e-3, upper: 4.0e-3, gamma: 0.001, d0: 0.0}
         bound: {gamma: 0.1, epsilon: 0.005, sigma: 0.1, eta0: 0.0, upper: 0.05}
 reference:
   # Tilt-free manoeuvre (docs 4.8): v_z_d' is made by pitching, theta_d' v_x(t) = v_z_d', from

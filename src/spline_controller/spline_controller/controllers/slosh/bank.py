@@ -7,11 +7,13 @@ in one place), evaluates each distinct basis once per sample, and runs the updat
 ``nnz`` active coefficients in plain Python floats (``nnz <= 16`` here; numpy calls cost more
 than the arithmetic at that size).
 
-The arithmetic is the same as :meth:`AdaptiveSpline.adapt_sigma` / :meth:`adapt_gradient`:
-one explicit-Euler step of ``theta' = Gamma (phi s - sigma (theta - theta^0))`` followed by
-clipping of the active components onto ``[lower, upper]``; with ``sigma > 0`` the estimate is
-stored as ``theta = theta^0 + c w`` with a scalar ``c`` (the leakage multiplies ``c``), so a step
-costs O(nnz). Tests check the bank against ``AdaptiveSpline`` sample by sample.
+The arithmetic is the same as :meth:`AdaptiveSpline.adapt` (the law each member's gains
+configure): the dead zone ``d0`` (``deadzone: smooth | switch``) on the member's error ``s``,
+then one explicit-Euler step of ``theta' = Gamma (phi signal - (sigma + nu |s|)(theta -
+theta^0))`` (sigma- and e-modification) followed by clipping of the active components onto
+``[lower, upper]``; with leakage the estimate is stored as ``theta = theta^0 + c w`` with a
+scalar ``c`` (the leakage multiplies ``c``), so a step costs O(nnz). Tests check the bank
+against ``AdaptiveSpline`` sample by sample.
 
 Gains may change between samples (:meth:`SplineBank.set_gamma`, :meth:`SplineBank.set_sigma`):
 ``gamma = 0`` freezes a member exactly, as in ``AdaptiveSpline``.
@@ -25,7 +27,7 @@ from operator import mul
 import numpy as np
 from numpy.typing import NDArray
 
-from ...adaptation import AdaptiveSpline
+from ...adaptation import AdaptiveSpline, deadzone_weight
 from ...bspline import cubic_sparse
 
 FloatArray = NDArray[np.float64]
@@ -40,14 +42,17 @@ def _basis_key(a: AdaptiveSpline, inputs: tuple[int, ...]) -> tuple:
 class _Member:
     """State of one approximator (Python lists; ``theta = anchor + c * w`` when leaky)."""
 
-    __slots__ = ("src", "group", "leaky", "w", "anchor", "lo", "hi", "gam", "g0", "sigma", "c", "theta0",
-                 "a0", "lo0", "hi0", "frozen")
+    __slots__ = ("src", "group", "leaky", "w", "anchor", "lo", "hi", "gam", "g0", "sigma", "nu", "d0",
+                 "deadzone", "c", "theta0", "a0", "lo0", "hi0", "frozen")
 
     def __init__(self, src: AdaptiveSpline, group: int) -> None:
         self.src = src
         self.group = group
         self.sigma = src.sigma
-        self.leaky = src.sigma > 0.0
+        self.nu = src.nu
+        self.d0 = src.d0
+        self.deadzone = src.deadzone
+        self.leaky = src.sigma > 0.0 or src.nu > 0.0
         self.lo = src.lower.tolist()
         self.hi = src.upper.tolist()
         self.gam = src.gamma.tolist()
@@ -61,7 +66,7 @@ class _Member:
         uni = all(v == self.lo[0] for v in self.lo) and all(v == self.hi[0] for v in self.hi)
         self.lo0, self.hi0 = (self.lo[0], self.hi[0]) if uni else (None, None)
         if self.leaky and not self.g0 and not self.frozen:
-            raise ValueError("gamma: sigma-modification in the bank needs a uniform gamma per approximator")
+            raise ValueError("gamma: sigma- or e-modification in the bank needs a uniform gamma per approximator")
         self.reset()
 
     def set_representation(self, leaky: bool) -> None:
@@ -180,19 +185,33 @@ class SplineBank:
         return out
 
     # ------------------------------------------------------------------ laws
-    def adapt(self, dt: float, signals: Sequence[float]) -> int:
-        """One step of ``theta_j' = Gamma_j (phi_j signal_j - sigma_j (theta_j - theta_j^0))`` for
-        every member ``j``, then projection of the active components (the regressors are the
-        ones cached by the last :meth:`evaluate`).
+    def adapt(self, dt: float, signals: Sequence[float], errors: Sequence[float] | None = None) -> int:
+        """One step of every member's law, then projection of its active components (the
+        regressors are the ones cached by the last :meth:`evaluate`).
+
+        Member ``j`` with ``signal_j`` (``s`` for an ``f`` estimate, ``s v`` for a ``g`` estimate)
+        and error ``s_j = errors[j]`` (default ``signal_j``), exactly as
+        :meth:`AdaptiveSpline.adapt`: with ``w = deadzone_weight(s_j, d0_j, deadzone_j)``, nothing
+        moves if ``w = 0``; else ``signal_j, s_j <- w signal_j, w s_j`` and::
+
+            theta_j <- Proj(theta^0 + c (theta_j - theta^0) + dt Gamma_j phi_j signal_j),
+            c = 1 - dt gamma_j (sigma_j + nu_j |s_j|)   (floored at 0 when nu_j > 0)
 
         A member whose step ``dt * signal * gamma`` is not finite is left unchanged (no NaN can
         enter an estimate); returns how many were skipped."""
         reg = self._reg
         skipped = 0
         lim = 1e300
-        for m, sig in zip(self._m, signals):
+        for j, (m, sig) in enumerate(zip(self._m, signals)):
             if m.frozen:  # gamma = 0: theta_dot = 0
                 continue
+            s = sig if errors is None else errors[j]
+            if m.d0 > 0.0:
+                wz = deadzone_weight(s, m.d0, m.deadzone)
+                if wz == 0.0:  # inside the dead zone: the whole law stops
+                    continue
+                if wz != 1.0:
+                    sig, s = wz * sig, wz * s
             idx, phi = reg[m.group]
             w, lo, hi = m.w, m.lo, m.hi
             if not -lim < dt * sig * (m.g0 or max(m.gam)) < lim:
@@ -205,9 +224,18 @@ class SplineBank:
                     wi = w[i] + gain * gl[i] * p
                     w[i] = lo[i] if wi < lo[i] else (hi[i] if wi > hi[i] else wi)
                 continue
-            decay = 1.0 - dt * m.g0 * m.sigma
-            if decay <= 0.0:
-                raise ValueError("dt * gamma * sigma >= 1: the leakage step is unstable; lower dt")
+            if m.nu > 0.0:  # e-modification: the leaked part is floored at theta^0 (AdaptiveSpline.adapt_emod)
+                if dt * m.g0 * m.sigma >= 1.0:
+                    raise ValueError("dt * gamma * sigma >= 1: the leakage step is unstable; lower dt")
+                decay = 1.0 - dt * m.g0 * (m.sigma + m.nu * abs(s))
+                if decay <= 0.0:
+                    m.w = w = [0.0] * len(w)
+                    m.c = 1.0
+                    decay = 1.0
+            else:
+                decay = 1.0 - dt * m.g0 * m.sigma
+                if decay <= 0.0:
+                    raise ValueError("dt * gamma * sigma >= 1: the leakage step is unstable; lower dt")
             c = m.c * decay
             if c < 1e-150:
                 m.w = w = [c * v for v in w]
@@ -298,7 +326,7 @@ class SplineBank:
             raise ValueError(f"sigma: dt * gamma * sigma = {dt * m.g0 * v:g} >= 1 makes the leakage step "
                              f"unstable (dt = {dt:g}, gamma = {m.g0:g})")
         m.src.set_sigma(v)
-        m.set_representation(v > 0.0)
+        m.set_representation(v > 0.0 or m.nu > 0.0)
         m.sigma = v
 
     def member(self, j: int) -> AdaptiveSpline:

@@ -35,7 +35,10 @@ error) - (robust terms)`` and the laws
 
 make ``V = sum s_i^2/2 + sum theta_tilde^T theta_tilde/(2 gamma) + sum eta_tilde^2/(2 gamma_eta)``
 decrease outside a ball (``sigma = 0`` and no bound: ``V' = -sum k_i s_i^2 + s . eta``). All
-laws are explicit-Euler steps followed by box projection (:mod:`...adaptation`).
+laws are explicit-Euler steps followed by box projection (:mod:`...adaptation`). Each spline
+estimate may also carry e-modification (``nu``: leakage ``nu |s_i|`` on top of ``sigma``) and a
+dead zone (``d0``: its law stops while ``|s_i| <= d0``), in the discrete form of
+:meth:`AdaptiveSpline.adapt`.
 
 Allocation. With ``D = diag(accel_scale)`` (per tracked row) and ``S = diag(input_scale)`` (per
 input), the normalised matrix ``A = D^-1 G_hat S`` and ``w = D^-1 W``: ``v = S A^T (A A^T +
@@ -496,7 +499,10 @@ class SlidingSplineController(ControllerBase):
             if finite:
                 # One explicit-Euler step of every law, then projection, on the regressors cached
                 # by bank.evaluate above: f_hat_i with s_i, g_hat_ij with s_i v_j (the u_j factor).
-                skipped = self.bank.adapt(dt, [s_all[i] * (v[j] if j >= 0 else 1.0) for i, j in self._sig_map])
+                # The dead zone and e-modification of a member look at its channel's s_i.
+                sm = self._sig_map
+                skipped = self.bank.adapt(dt, [s_all[i] * (v[j] if j >= 0 else 1.0) for i, j in sm],
+                                          [s_all[i] for i, _ in sm])
                 for i, b in enumerate(self.bounds):
                     if b is not None:
                         b.adapt(dt, s_all[i])
