@@ -56,7 +56,7 @@ def bench(name: str, horizon: float, repeats: int) -> tuple[Timing, int, str]:
     n = len(T)
     t = measure(replay, repeats=repeats, warmup=1, label=name,
                 horizon=f"reset() + {n} updates ({scn.duration:g} s of closed loop at dt = {dt:g} s)")
-    return t, n, str(scn.plant_spec.get("model"))
+    return t, n, scn.plant.model
 
 
 def main() -> None:
@@ -76,7 +76,7 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|")
     for name in args.scenarios:
         t, n, model = bench(name, horizon, repeats)
-        kind = load_scenario(name).raw["controller"]["type"]
+        kind = load_scenario(name).controller.type
         goal = GOALS_US.get(kind)
         s = 1e6 / n
         print(f"| {name} | {model} | {kind} | {n} | {t.cell(s, 1)} | {t.iqr_cell(s, 1)} | {t.cpu_cell(s, 1)} | "

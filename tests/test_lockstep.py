@@ -195,3 +195,28 @@ def test_the_gate_gives_up_after_its_timeout_and_says_what_is_missing() -> None:
 
 def test_a_gate_with_nothing_to_wait_for_opens_at_once() -> None:
     assert StartGate(0, 0, (), timeout=0.0, now=0.0).poll(0, 0, frozenset(), now=0.0) is GateAction.START
+
+
+# -- command_timeout ----------------------------------------------------------------------------
+@pytest.mark.parametrize("dt, timeout", [(0.01, 0.2), (0.001, 0.2), (0.001, 0.02), (0.1, 0.3), (0.01, 0.0),
+                                         (1.0 / 3.0, 1.0)])
+def test_no_command_is_held_longer_than_command_timeout(dt, timeout):
+    from spline_plant.models import make_model
+    from spline_plant.stepper import LATE, ON_TIME, SAFE
+
+    cfg = StepperConfig(dt=dt, substeps=1, duration=100 * dt, command_timeout=timeout, safe_command=(0.0,))
+    st = PlantStepper(make_model("scalar_affine"), [0.1], cfg)
+    for _ in range(7):  # a few on-time steps, then the controller falls silent after t_7's command
+        assert st.command(st.t, [1.0])
+        assert st.advance() == ON_TIME
+    t_cmd = st.t
+    assert st.command(t_cmd, [2.0])
+    statuses = [st.advance() for _ in range(round(timeout / dt) + 5)]
+    held = round(timeout / dt)  # periods from t_cmd to the end of the last interval it is held over
+    assert statuses[0] == ON_TIME
+    assert statuses[1:held] == [LATE] * (held - 1)
+    assert set(statuses[max(held, 1):]) == {SAFE}
+    assert st.counters["safe_steps"] == len(statuses) - max(held, 1)
+    assert st.counters["deadline_misses"] == len(statuses) - 1
+    # a fresh command ends the safe rule at once
+    assert st.command(st.t, [3.0]) and st.advance() == ON_TIME

@@ -450,10 +450,83 @@ def test_loopback_config_is_set_only_when_the_user_gave_none(monkeypatch):
     monkeypatch.delenv("CYCLONEDDS_URI")
     monkeypatch.setenv("SPLINE_STACK_DDS", "network")
     dds_config.ensure_dds_config()
-    assert "CYCLONEDDS_URI" not in os.environ
+    assert os.environ["CYCLONEDDS_URI"] == dds_config.LOSSY_LINK_CONFIG  # timing only: no interface
+    assert "Interfaces" not in dds_config.LOSSY_LINK_CONFIG and "Peer" not in dds_config.LOSSY_LINK_CONFIG
+    monkeypatch.delenv("CYCLONEDDS_URI")
     monkeypatch.setenv("SPLINE_STACK_DDS", "bogus")
     with pytest.raises(ValueError, match="SPLINE_STACK_DDS"):
         dds_config.ensure_dds_config()
+
+
+@pytest.mark.parametrize("backend", ["cyclone", "rclpy"])
+def test_an_exit_code_set_while_the_node_is_destroyed_is_the_process_exit_code(backend):
+    # the recorder sets it when the bag cannot be finalised at shutdown (disk full)
+    code = textwrap.dedent("""
+        import sys
+        from spline_msgs_py import runtime
+
+        class N(runtime.Node):
+            def __init__(self):
+                super().__init__("closing")
+                self.create_timer(0.01, runtime.request_shutdown)
+
+            def destroy_node(self):
+                self.exit_code = int(sys.argv[1])
+                super().destroy_node()
+
+        sys.exit(runtime.run(N, ["closing"]))
+    """)
+    for want in (0, 1, 3):
+        r = run_code(code, str(want), env=isolated_env(SPLINE_STACK_BACKEND=backend))
+        assert r.returncode == want, r.stderr[-2000:]
+
+
+def test_network_mode_gives_both_backends_lossy_link_timing_unless_the_user_chose(monkeypatch):
+    import os
+    import xml.etree.ElementTree as ET
+
+    for var in ("CYCLONEDDS_URI", "ROS_AUTOMATIC_DISCOVERY_RANGE", *dds_config.FASTDDS_PROFILE_ENVS):
+        monkeypatch.delenv(var, raising=False)
+    monkeypatch.setenv("SPLINE_STACK_DDS", "network")
+    assert "lossy-link" in dds_config.ensure_ros_discovery_range()
+    assert "ROS_AUTOMATIC_DISCOVERY_RANGE" not in os.environ  # ROS 2's SUBNET default
+    profile = dds_config.FASTDDS_LOSSY_LINK_PROFILE
+    assert all(os.environ[v] == str(profile) for v in dds_config.FASTDDS_PROFILE_ENVS)
+    # the shipped profile: default writer and reader profiles, 2 ms heartbeats, no response delays
+    ns = {"p": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    root = ET.parse(profile).getroot()
+    writer = root.find("p:data_writer[@is_default_profile='true']", ns)
+    reader = root.find("p:data_reader[@is_default_profile='true']", ns)
+    assert writer is not None and reader is not None
+
+    def ns_of(el, path):
+        d = el.find(path, ns)
+        return int(d.find("p:sec", ns).text) * 10**9 + int(d.find("p:nanosec", ns).text)
+
+    assert ns_of(writer, "p:times/p:heartbeatPeriod") == 2_000_000
+    assert ns_of(writer, "p:times/p:nackResponseDelay") == 0
+    assert ns_of(reader, "p:times/p:heartbeatResponseDelay") == 0
+    # a profiles file the user named wins; so does an explicit discovery range
+    monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", "/etc/mine.xml")
+    monkeypatch.delenv("FASTDDS_DEFAULT_PROFILES_FILE")
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")
+    assert "from the environment" in dds_config.ensure_ros_discovery_range()
+    assert os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] == "/etc/mine.xml"
+    assert "FASTDDS_DEFAULT_PROFILES_FILE" not in os.environ
+    monkeypatch.setenv("SPLINE_STACK_DDS", "bogus")
+    with pytest.raises(ValueError, match="SPLINE_STACK_DDS"):
+        dds_config.ensure_ros_discovery_range()
+
+
+def test_the_lossy_link_config_is_one_cyclone_document_with_reliable_timing_only():
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(dds_config.LOSSY_LINK_CONFIG)
+    internal = root.find("{https://cdds.io/config}Domain/{https://cdds.io/config}Internal")
+    assert internal is not None and len(root.find("{https://cdds.io/config}Domain")) == 1
+    hb = internal.find("{https://cdds.io/config}HeartbeatInterval")
+    assert hb.text == "2ms" and hb.attrib["min"] == "1ms" and hb.attrib["minsched"] == "1ms"
+    assert internal.find("{https://cdds.io/config}NackDelay").text == "0ms"
 
 
 # ============================================================================ rclpy layer

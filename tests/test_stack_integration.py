@@ -95,8 +95,9 @@ def observer(*topics: str) -> Proc:
 
 def states(bag: Path) -> np.ndarray:
     """The plant's own state messages (its layout label, its length, finite): injected ones are
-    recorded too, and filtered out here."""
-    rows, label = [], None
+    recorded too, and filtered out here. A repeat of an earlier sample (the plant repeats x_0 until
+    u_0 arrives, a state retransmit) is left out once it is checked to be an exact copy."""
+    rows, label, first = [], None, {}
     for m in read_messages(bag, ["/plant/state"]):
         msg = deserialize(m.data, m.type_name)
         if not msg.layout.dim:
@@ -106,6 +107,10 @@ def states(bag: Path) -> np.ndarray:
             label = lab
         data = list(msg.data)
         if lab == label and len(data) == len(lab.split(",")) and np.all(np.isfinite(data)):
+            if data[0] in first:
+                assert first[data[0]] == data, f"two different states for t = {data[0]}"
+                continue
+            first[data[0]] = data
             rows.append(data)
     return np.array(rows)
 
@@ -314,7 +319,7 @@ def test_plant_applies_safe_command_when_controller_dies_and_resumes_with_a_new_
     assert after and all(v["safe_command_active"] == 0 and v["safe_steps"] == safe_back for v in after), after
     assert plant["safe_steps"] == safe_back
     # the outage: the plant held the last command for command_timeout (default 20 periods of the
-    # loop = 0.2 s = 200 samples of sample time; the first safe step is the 201st after that
+    # loop = 0.2 s = 200 samples of sample time; the first safe step is the 200th after that
     # command's sample, +-2 for a command in flight at the kill that only the plant or only the
     # recorder got) ...
     k_enter, k_last = round(t_enter / dt), round(t_last / dt)

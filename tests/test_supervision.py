@@ -310,3 +310,33 @@ def test_the_launcher_reads_a_nodes_error_from_its_final_report_line():
     q = NodeProcess("controller", Done())  # type: ignore[arg-type]
     q.output += ['{"controller_done": {"cpu_s": 1.0}}', "not json {"]
     assert q.error() is None and q.why() == "controller: killed by SIGKILL"
+
+
+def test_per_node_prefix_and_environment_name_known_nodes_only(tmp_path):
+    from spline_stack.launch import LaunchError
+
+    for kw in ({"command_prefix": {"plantt": ["taskset", "-c", "0"]}}, {"node_env": {"recoder": {"A": "1"}}}):
+        with pytest.raises(LaunchError, match=r"unknown node\(s\) \['(plantt|recoder)'\]; nodes are"):
+            launch(SCN, bag=tmp_path / "never", **kw)
+    assert not (tmp_path / "never").exists()
+
+
+@pytest.mark.parametrize("name", ["controller", "reference"])
+def test_a_lockstep_run_stops_at_once_when_its_controller_or_reference_dies(tmp_path, name):
+    # without the controller (or the reference, which the controller's samples need) each lockstep
+    # step would wait the plant's whole retry budget: the launcher stops the run instead
+    run = Launch(tmp_path, f"lockstep_kill_{name}", "--mode", "lockstep", "--duration", "600")
+    try:
+        wait_states(50)
+        t0 = time.monotonic()
+        os.kill(run.nodes[name], signal.SIGKILL)
+        assert run.wait() == 1, run.err[-5:]
+        took = time.monotonic() - t0
+        wait_gone(run.nodes.values(), 5.0)
+        assert any(f"{name}: killed by SIGKILL during the run; a lockstep run cannot go on without it: stopping"
+                   in ln for ln in run.err), run.err[-5:]
+        assert f"{name}: killed by SIGKILL" in run.last_line(), run.err[-5:]
+        assert took < 15.0, took  # far less than one 1 s retry budget per remaining step
+        assert_finalised(run.bag, 50)
+    finally:
+        run.kill_all()

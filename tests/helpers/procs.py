@@ -40,12 +40,13 @@ def isolated_env(domain_id: int | None = None, **extra: str) -> dict[str, str]:
 
 
 class NodeProcess:
-    """A helper script run with this interpreter; lines of stdout are events."""
+    """A helper script run with this interpreter (after ``prefix``, e.g. ``ip netns exec NS``);
+    lines of stdout are events."""
 
-    def __init__(self, script: str, *args: str, env: dict[str, str]) -> None:
+    def __init__(self, script: str, *args: str, env: dict[str, str], prefix: Sequence[str] = ()) -> None:
         self.script = script
         self.proc = subprocess.Popen(
-            [sys.executable, "-u", str(HELPERS / script), *args],
+            [*prefix, sys.executable, "-u", str(HELPERS / script), *args],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
         self._lines: queue.Queue[str | None] = queue.Queue()
         self._stderr: list[str] = []

@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["SampleSync"]
+__all__ = ["SampleSync", "ReferenceSchedule"]
 
 
 class SampleSync:
@@ -52,3 +52,32 @@ class SampleSync:
         self._state = None
         self.counters["matched"] += 1
         return t, x, r
+
+
+class ReferenceSchedule:
+    """Which reference samples the reference node sends on each plant state (pure; no ROS).
+
+    On state ``x_k`` it sends ``r(t_k) .. r(t_{k+L})`` (``L`` = ``lookahead``), each sample once
+    over the run; a repeated or older state (``k`` not above the latest one seen: the plant's
+    retransmit of ``x_k``) gets ``r(t_k)`` again, in case that reference was lost, and is counted
+    in ``resent``.
+    """
+
+    def __init__(self, lookahead: int) -> None:
+        if lookahead < 0:
+            raise ValueError(f"lookahead: must be >= 0, got {lookahead}")
+        self.lookahead = lookahead
+        self.last_sent = -1  # latest k whose r(t_k) was sent
+        self.last_state = -1  # latest state index seen
+        self.resent = 0
+
+    def on_state(self, k: int) -> range:
+        """The sample indices to send now, in order."""
+        if k <= self.last_state:
+            self.resent += 1
+            return range(k, k + 1)
+        self.last_state = k
+        todo = range(max(self.last_sent + 1, k), k + self.lookahead + 1)
+        if len(todo):
+            self.last_sent = todo[-1]
+        return todo

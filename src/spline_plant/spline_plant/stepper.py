@@ -5,8 +5,10 @@ The plant publishes ``x_k``; the controller answers with a command tagged ``t_k`
 ``k`` to ``k + 1`` integrates over ``[t_k, t_{k+1}]`` with one command held (zero-order hold):
 
 - the command tagged ``t_k`` if it has arrived ("on time");
-- otherwise the latest earlier command, if it is at most ``command_timeout`` old: a **deadline
-  miss** (counted);
+- otherwise the latest earlier command, if holding it to ``t_{k+1}`` keeps it within
+  ``command_timeout`` of its own sample time: a **deadline miss** (counted). So no command is
+  applied for longer than ``command_timeout`` (20 periods by default: the command tagged ``t_j``
+  is held until ``t_{j+20}``, and the step from ``t_{j+20}`` is safe);
 - otherwise the **safe command** (default zeros: no actuation), counted as a safe step, until a
   controller answers again.
 
@@ -79,7 +81,8 @@ class StepperConfig:
     """Timing of the plant node.
 
     dt : control period [s]; substeps : RK4 steps per period; duration : run length [s];
-    command_timeout : age [s of sample time] after which the safe command is applied;
+    command_timeout : longest time [s of sample time] a command is applied, from its own sample
+    time to the end of the last interval it is held over; the safe command after it;
     safe_command : shape (n_inputs,), applied when no recent command exists.
     """
 
@@ -170,7 +173,9 @@ class PlantStepper:
         t = self.t
         if self._cmd_t == t:
             return self._cmd_u, ON_TIME
-        if t - self._cmd_t <= self.cfg.command_timeout:
+        # held over [t_k, t_{k+1}] only if that ends at most command_timeout after the command's
+        # sample (k*dt products: a relative slack of 1e-9 periods absorbs their rounding)
+        if (self.k + 1) * self.cfg.dt - self._cmd_t <= self.cfg.command_timeout + 1e-9 * self.cfg.dt:
             return self._cmd_u, LATE
         return self.safe, SAFE
 

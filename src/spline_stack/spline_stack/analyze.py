@@ -54,11 +54,14 @@ class Recording:
 
 
 def _signal(directory: Path, topic: str) -> Signal | None:
-    """The topic's samples; :class:`~spline_msgs_py.bag.BagSchemaError` (one line naming the bag
+    """The topic's samples, each sample time once (the first received: the plant repeats ``x_0``
+    until ``u_0`` arrives, a lockstep plant resends ``x_k``, the reference answers a repeated
+    state with its sample again); :class:`~spline_msgs_py.bag.BagSchemaError` (one line naming the bag
     and the topic) when its messages do not decode or carry no signal layout of the stack."""
     from spline_msgs_py.bag import BagSchemaError
 
     rows, times, label = [], [], None
+    seen: set[float] = set()  # sample times: a repeated sample (a retransmit) counts once, as first received
     for m in read_messages(directory, [topic]):
         try:
             msg = deserialize(m.data, m.type_name)
@@ -70,6 +73,9 @@ def _signal(directory: Path, topic: str) -> Signal | None:
             label = lab
         if lab != label or (rows and len(msg.data) != len(rows[0])):
             continue  # a foreign or malformed message: analysis keeps the run's own layout
+        if msg.data[0] in seen:
+            continue
+        seen.add(msg.data[0])
         rows.append(list(msg.data))
         times.append(m.log_time_ns)
     if label is None:

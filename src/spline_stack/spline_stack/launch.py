@@ -135,10 +135,11 @@ class NodeProcess:
     _pump_thread: "threading.Thread | None" = None
 
     @classmethod
-    def start(cls, name: str, params: dict[str, object], env: dict[str, str], log_dir: Path | None) -> "NodeProcess":
+    def start(cls, name: str, params: dict[str, object], env: dict[str, str], log_dir: Path | None,
+              prefix: Sequence[str] = ()) -> "NodeProcess":
         stderr = open(log_dir / f"{name}.log", "w") if log_dir else subprocess.DEVNULL  # noqa: SIM115
-        proc = subprocess.Popen(node_command(name, params), stdout=subprocess.PIPE, stderr=stderr, text=True,
-                                env=env, start_new_session=True)
+        proc = subprocess.Popen([*prefix, *node_command(name, params)], stdout=subprocess.PIPE, stderr=stderr,
+                                text=True, env=env, start_new_session=True)
         np_ = cls(name, proc)
         np_._pump_thread = threading.Thread(target=np_._pump, daemon=True)
         np_._pump_thread.start()
@@ -240,6 +241,8 @@ def launch(
     rate_hz: float = 0.0, log_dir: Path | None = None, startup_timeout: float = 60.0,
     extra_params: dict[str, dict[str, object]] | None = None, on_started=None, realtime_priority: int = 0,
     backend: "str | Mapping[str, str] | None" = None,
+    command_prefix: "Mapping[str, Sequence[str]] | None" = None,
+    node_env: "Mapping[str, Mapping[str, str]] | None" = None,
 ) -> dict:
     """Run one scenario as four processes; return the plant's and recorder's final counters.
 
@@ -248,8 +251,19 @@ def launch(
     (0 = off): ``SCHED_FIFO`` base priority, see the module docstring. The result holds each
     node's CPU seconds (``cpu_s``) and those since its first sample (``cpu_run_s``: the run
     without start-up).
+
+    ``command_prefix`` maps a node name to words put before its command line (``["ip", "netns",
+    "exec", "host_b"]`` runs it in another network namespace, ``["taskset", "-c", "1"]`` pins it);
+    ``node_env`` maps a node name to extra environment variables for it alone (a per-host
+    ``CYCLONEDDS_URI``). Unknown node names in either fail with a :class:`LaunchError`.
     """
     backends = node_backends(backend)
+    prefixes = {name: list(map(str, words)) for name, words in (command_prefix or {}).items()}
+    envs = {name: {str(k): str(v) for k, v in extra_env.items()} for name, extra_env in (node_env or {}).items()}
+    for what, given in (("command_prefix", prefixes), ("node_env", envs)):
+        unknown = sorted(set(given) - set(NODE_MODULES))
+        if unknown:
+            raise LaunchError(f"{what}: unknown node(s) {unknown}; nodes are {sorted(NODE_MODULES)}")
     if not 0 <= int(realtime_priority) <= 97:
         raise LaunchError(f"realtime_priority: must be 0 (off) or 1..97 (the controller gets +2), "
                           f"got {realtime_priority}")
@@ -282,9 +296,10 @@ def launch(
     interrupted = False
 
     def start(name: str, params: dict[str, object]) -> NodeProcess:
-        node_env = dict(env, SPLINE_STACK_BACKEND=backends[name]) if backends[name] else env
-        p = NodeProcess.start(name, {**common, **params, **prio.get(name, {}), **extra.get(name, {})}, node_env,
-                              log_dir)
+        this_env = dict(env, SPLINE_STACK_BACKEND=backends[name]) if backends[name] else dict(env)
+        this_env.update(envs.get(name, {}))
+        p = NodeProcess.start(name, {**common, **params, **prio.get(name, {}), **extra.get(name, {})}, this_env,
+                              log_dir, prefixes.get(name, ()))
         procs.append(p)
         return p
 

@@ -20,6 +20,7 @@ from spline_msgs_py.node import (
 
 from ..builders import build_reference
 from ..config import ReferenceConfig
+from ..sync import ReferenceSchedule
 
 
 class ReferenceNode(ReportingNode, runtime.Node):
@@ -39,7 +40,7 @@ class ReferenceNode(ReportingNode, runtime.Node):
         if not 0 <= lookahead <= 63:
             raise ValueError(f"lookahead: must be 0 (auto) or 1..63 (the controller buffers 64), got {lookahead}")
         self.lookahead = lookahead or (1 if self.cfg.mode == "lockstep" else 10)
-        self.last_k = -1
+        self.schedule = ReferenceSchedule(self.lookahead)
         self.published = 0
         self.pub = self.create_publisher(topics.REFERENCE.msg_type, topics.REFERENCE.name, writer_qos(topics.REFERENCE))
         self.diag = DiagnosticsPublisher(self, scn.name)
@@ -64,7 +65,6 @@ class ReferenceNode(ReportingNode, runtime.Node):
         t = k * self.dt
         self.pub.publish(encode_cdr(self.layouts.reference, t, self.reference.evaluate(t).ravel()))
         self.published += 1
-        self.last_k = k
 
     def on_state(self, msg) -> None:
         if self._cpu0 is None:
@@ -72,17 +72,17 @@ class ReferenceNode(ReportingNode, runtime.Node):
         got = self.rejects.decode(topics.PLANT_STATE.name, msg, self.layouts.state)
         if got is None:
             return
-        k = int(round(got[0] / self.dt))
-        for j in range(max(self.last_k + 1, k), k + self.lookahead + 1):  # r(t_k) .. r(t_{k+L}), each once
+        for j in self.schedule.on_state(int(round(got[0] / self.dt))):  # r(t_k) .. r(t_{k+L}), each once
             self.send(j)
 
     def counters(self) -> dict[str, float]:
-        c = {"references_published": self.published, "rejected_total": self.rejects.total}
+        c = {"references_published": self.published, "references_resent": self.schedule.resent,
+             "rejected_total": self.rejects.total}
         c.update(self.rejects.counts)
         return c
 
     def sample_time(self) -> float:
-        return max(self.last_k, 0) * self.dt
+        return max(self.schedule.last_sent, 0) * self.dt
 
 
 def main(args: list[str] | None = None) -> int:

@@ -101,7 +101,8 @@ def run(node_factory: Callable[[], Any], args: Sequence[str] | None = None) -> i
     int
         0 after a normal or signal-triggered shutdown (quietly), or the node's ``exit_code``
         attribute if it set one (a run that failed: e.g. the plant gave up waiting for its
-        peers, a node lost them for good; 1); 2 if start-up failed
+        peers, a node lost them for good; 1), read after ``destroy_node`` (so a failure while
+        shutting down counts: the recorder's bag could not be finalised); 2 if start-up failed
         with a stack error or ``ValueError`` (bad argument, parameter or config: one line on
         stderr naming it).  Exceptions raised by callbacks while spinning propagate.
 
@@ -134,7 +135,6 @@ def run(node_factory: Callable[[], Any], args: Sequence[str] | None = None) -> i
             spin(node)
         except KeyboardInterrupt:
             pass
-        return int(getattr(node, "exit_code", 0) or 0)
     finally:
         try:
             if node is not None:
@@ -143,6 +143,8 @@ def run(node_factory: Callable[[], Any], args: Sequence[str] | None = None) -> i
             pass
         finally:
             shutdown()
+    # read after destroy_node: a failure there (the recorder's bag cannot be finalised) counts
+    return int(getattr(node, "exit_code", 0) or 0)
 
 
 def spin_during_startup(node: Any, predicate: Callable[[], bool], timeout_sec: float | None = None) -> bool:

@@ -2,9 +2,10 @@
 
 Unless ``CYCLONEDDS_URI`` is already set, :func:`ensure_dds_config` sets it, before
 the first participant exists, to :data:`LOOPBACK_CONFIG` (the default, also
-``SPLINE_STACK_DDS=loopback``) or leaves Cyclone's own default for
-``SPLINE_STACK_DDS=network``.  Because it is an environment variable, processes a
-node starts (launch) inherit the same choice.
+``SPLINE_STACK_DDS=loopback``) or, for ``SPLINE_STACK_DDS=network``, to
+:data:`LOSSY_LINK_CONFIG`: Cyclone's own interface choice and discovery, with the reliable
+protocol's timing made fit for a control loop over a link that loses datagrams.  Because it
+is an environment variable, processes a node starts (launch) inherit the same choice.
 
 Loopback configuration, as measured on the dev machine (``lo`` has no MULTICAST flag,
 but Cyclone multicasts on it when told to):
@@ -19,8 +20,10 @@ but Cyclone multicasts on it when told to):
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
-__all__ = ["DDS_MODE_ENV", "LOOPBACK_CONFIG", "MAX_PARTICIPANTS_PER_HOST", "ensure_dds_config",
+__all__ = ["DDS_MODE_ENV", "LOOPBACK_CONFIG", "LOSSY_LINK_CONFIG", "FASTDDS_LOSSY_LINK_PROFILE", "FASTDDS_PROFILE_ENVS",
+           "MAX_PARTICIPANTS_PER_HOST", "ensure_dds_config",
            "ensure_ros_discovery_range", "domain_id"]
 
 DDS_MODE_ENV = "SPLINE_STACK_DDS"
@@ -35,6 +38,26 @@ LOOPBACK_CONFIG = (
     '<Peers><Peer address="127.0.0.1"/></Peers></Discovery>'
     '</Domain></CycloneDDS>'
 )
+
+#: Reliable-protocol timing for a loop that crosses a lossy link (append it to a site
+#: configuration: ``CYCLONEDDS_URI="<site config>,<this>"``; Cyclone merges the parts in order).
+#: A lost datagram is only noticed by the reader when the writer's next heartbeat arrives and
+#: only resent after the reader's NACK; with Cyclone's defaults (heartbeats every 100 ms, NACKs
+#: 100 ms after a heartbeat that shows a gap) a lost state or command comes back 10-20 control
+#: periods late at 100 Hz. Here a writer with unacknowledged data heartbeats every 1-2 ms and
+#: the reader NACKs at once, so a loss costs about one round trip plus 2 ms (docs/faults.md).
+LOSSY_LINK_CONFIG = (
+    '<CycloneDDS xmlns="https://cdds.io/config"><Domain id="any"><Internal>'
+    '<HeartbeatInterval min="1ms" minsched="1ms" max="100ms">2ms</HeartbeatInterval>'
+    '<NackDelay>0ms</NackDelay><AutoReschedNackDelay>5ms</AutoReschedNackDelay>'
+    '</Internal></Domain></CycloneDDS>'
+)
+
+#: The same for Fast DDS (the rclpy backend): an XML profiles file whose default writer and
+#: reader profiles heartbeat every 2 ms and answer without delay.
+FASTDDS_LOSSY_LINK_PROFILE = Path(__file__).with_name("fastdds_lossy_link.xml")
+#: Environment variables Fast DDS reads its profiles file from (2.x, 3.x).
+FASTDDS_PROFILE_ENVS = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
 
 
 def ensure_dds_config() -> str:
@@ -52,30 +75,38 @@ def ensure_dds_config() -> str:
         os.environ["CYCLONEDDS_URI"] = LOOPBACK_CONFIG
         return "loopback only (127.0.0.1)"
     if mode == "network":
-        return "Cyclone default (first multicast-capable interface)"
+        os.environ["CYCLONEDDS_URI"] = LOSSY_LINK_CONFIG
+        return "Cyclone default interfaces (first multicast-capable one), lossy-link timing"
     raise ValueError(f"{DDS_MODE_ENV}={mode!r}: expected 'loopback' or 'network'")
 
 
 def ensure_ros_discovery_range() -> str:
     """rclpy backend: the same choice for rmw's discovery. Unless ``ROS_AUTOMATIC_DISCOVERY_RANGE``
     is already set, loopback mode (the default) sets it to ``LOCALHOST`` before ``rclpy.init``;
-    ``SPLINE_STACK_DDS=network`` leaves ROS 2's default (``SUBNET``). Fast DDS with ``LOCALHOST``
-    still meets the adapter's loopback configuration, so mixed stacks discover each other.
+    ``SPLINE_STACK_DDS=network`` leaves ROS 2's default (``SUBNET``) and, unless a Fast DDS
+    profiles file is named already, points Fast DDS at :data:`FASTDDS_LOSSY_LINK_PROFILE`.
+    Fast DDS with ``LOCALHOST`` still meets the adapter's loopback configuration, so mixed stacks discover each other.
 
     Raises
     ------
     ValueError
         If ``SPLINE_STACK_DDS`` is neither ``loopback`` nor ``network``.
     """
-    if os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE"):
-        return f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']} from the environment"
     mode = os.environ.get(DDS_MODE_ENV, "loopback").strip().lower() or "loopback"
+    if mode not in ("loopback", "network"):
+        raise ValueError(f"{DDS_MODE_ENV}={mode!r}: expected 'loopback' or 'network'")
+    timing = ""
+    if mode == "network" and not any(os.environ.get(v) for v in FASTDDS_PROFILE_ENVS):
+        for v in FASTDDS_PROFILE_ENVS:
+            os.environ[v] = str(FASTDDS_LOSSY_LINK_PROFILE)
+        timing = ", lossy-link timing"
+    if os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE"):
+        given = os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]
+        return f"ROS_AUTOMATIC_DISCOVERY_RANGE={given} from the environment{timing}"
     if mode == "loopback":
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
         return "loopback only (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)"
-    if mode == "network":
-        return "ROS 2 default discovery range (SUBNET)"
-    raise ValueError(f"{DDS_MODE_ENV}={mode!r}: expected 'loopback' or 'network'")
+    return f"ROS 2 default discovery range (SUBNET){timing}"
 
 
 def domain_id() -> int:

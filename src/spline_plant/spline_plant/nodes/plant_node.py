@@ -29,6 +29,9 @@ from spline_msgs_py.node import (
 )
 
 
+#: realtime start-up: x_0 is published again every X0_REPEAT s [wall] until u_0 arrives
+X0_REPEAT = 0.25
+
 class PlantNode(runtime.Node):
     def __init__(self) -> None:
         super().__init__("plant")
@@ -77,6 +80,7 @@ class PlantNode(runtime.Node):
         self.create_timer(0.5, lambda: self.started and self.diag.publish(self.stepper.t, self.counters()))
         self.latency = LatencyLog(self.stepper.cfg.n_steps + 1)  # first send of x_k -> its command
         self._t_first = 0.0
+        self._x0_repeats = 0  # realtime: repeats of x_0 while waiting for u_0
         # lockstep: no command within max(command_timeout, 1 s) of wall time -> resend x_k, then the safe rule
         self.retry = LockstepRetry(max(self.cfg.command_timeout, 1.0), max_retries, time.monotonic())
         self._reported = False
@@ -99,7 +103,7 @@ class PlantNode(runtime.Node):
     def counters(self) -> dict[str, float]:
         c = dict(self.stepper.counters)
         c["states_published"] = self.published
-        c["state_retransmits"] = self.retry.retransmits
+        c["state_retransmits"] = self.retry.retransmits + self._x0_repeats
         c["timer_missed"] = getattr(self.timer, "missed", 0)
         c["rejected_total"] = self.rejects.total
         c["safe_command_active"] = int(self.stepper.last_status == SAFE)
@@ -187,9 +191,18 @@ class PlantNode(runtime.Node):
         if self.stepper.done:
             return
         if self.cfg.mode == "realtime":
-            if self.stepper.k == 0 and not self.stepper.has_current_command() and (
-                    time.monotonic() - self._t_first < max(self.cfg.command_timeout, 1.0)):
-                return  # the fixed rate starts with the loop closed: u_0 is the controller's first answer
+            if self.stepper.k == 0 and not self.stepper.has_current_command():
+                waited = time.monotonic() - self._t_first
+                if waited < max(self.cfg.command_timeout, 1.0):
+                    # the fixed rate starts with the loop closed: u_0 is the controller's first
+                    # answer. x_0 is repeated every X0_REPEAT s meanwhile (counted as a
+                    # retransmit): the reference answers a repeated state with r(t_k) again and
+                    # the controller from its cache, so a first sample or reference that a new
+                    # match did not deliver is made good within X0_REPEAT
+                    if waited >= X0_REPEAT * (self._x0_repeats + 1):
+                        self._x0_repeats += 1
+                        self.publish_sample()
+                    return
             self.step_and_publish()
             return
         # lockstep, no command for t_k yet: after each timeout resend x_k (the controller answers a
