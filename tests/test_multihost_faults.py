@@ -209,5 +209,8 @@ def test_a_one_second_partition_gives_the_safe_command_within_20_periods_then_re
     k_end = round(8.0 * RATE)
     missing = [k for k in range(k_of(t_back) + 10, k_end) if k not in have]
     assert len(missing) <= 5, missing[:20]
+    print(f"{backend}: partition {heal - cut:.2f} s; first safe step {k_safe - k_cmd} periods after the last "
+          f"command; back {t_back - heal:+.2f} s after the heal; {final['safe_steps']:.0f} safe steps, "
+          f"{final['deadline_misses']:.0f} deadline misses in all")
     # the safe steps cover the partition, less the 20 periods the last command was held
     assert 0.6 * RATE <= final["safe_steps"] <= (heal - cut + 0.5) * RATE, (final["safe_steps"], marks)

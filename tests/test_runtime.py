@@ -24,7 +24,7 @@ from procs import NodeProcess, isolated_env, run_code, run_helper  # noqa: E402
 from rt_common import LAYOUT, sample, string_sample  # noqa: E402
 
 from spline_msgs_py import msg  # noqa: E402
-from spline_msgs_py.convert import encode, encode_cdr  # noqa: E402
+from spline_msgs_py.convert import encode_cdr  # noqa: E402
 from spline_msgs_py.runtime import arguments, dds_config, parameters  # noqa: E402
 from spline_msgs_py.runtime.errors import ArgumentError, ParamsFileError  # noqa: E402
 
