@@ -340,3 +340,48 @@ def test_a_lockstep_run_stops_at_once_when_its_controller_or_reference_dies(tmp_
         assert_finalised(run.bag, 50)
     finally:
         run.kill_all()
+
+
+@pytest.mark.parametrize("how", ["run_ends", "plant_killed"])
+def test_a_recorder_left_without_messages_ends_after_peer_timeout_with_a_finalised_bag(tmp_path, how):
+    # nodes started by hand (no launcher): the recorder, then a plant with no controller (it runs
+    # on the safe command); the recorder ends by itself 1 s (peer_timeout) after the last message
+    from spline_stack.launch import node_command
+    from spline_stack.scenario import scenario_path
+
+    scn = str(scenario_path("slosh_siso_sin").resolve())
+    bag = tmp_path / how
+    common = {"scenario": scn, "mode": "realtime"}
+    rec = subprocess.Popen(node_command("recorder", {**common, "bag": str(bag), "peer_timeout": 1.0}),
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    plant = None
+    try:
+        assert rec.stdout.readline().startswith("READY"), rec.stderr.read()[-2000:]
+        plant = subprocess.Popen(node_command("plant", {**common, "duration": 0.5 if how == "run_ends" else 60.0,
+                                                        "wait_for_nodes": ["recorder"]}),
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        if how == "run_ends":
+            assert plant.wait(60) == 0
+        else:
+            wait_states(20)
+            plant.kill()
+            plant.wait(10)
+        t0 = time.monotonic()
+        rc = rec.wait(30)
+        took = time.monotonic() - t0
+        out, err = rec.communicate(timeout=10)
+        report = json.loads(out.strip().splitlines()[-1])
+        assert took < 5.0, took  # peer_timeout 1 s, then the drain and the bag's summary
+        if how == "run_ends":  # the plant's final status is in the bag: a complete run, exit 0
+            assert rc == 0 and "error" not in report, (rc, err[-2000:])
+            assert "recorder: error" not in err
+        else:
+            assert rc == 1, err[-2000:]
+            lines = [ln for ln in err.splitlines() if ln.startswith("recorder: error:")]
+            assert len(lines) == 1 and "no message for 1 s (peer_timeout)" in lines[0], err[-2000:]
+            assert "the plant is gone before the end of its run" in report["error"]
+        assert_finalised(bag, 20)
+    finally:
+        for p in (rec, plant):
+            if p is not None and p.poll() is None:
+                p.kill()

@@ -12,6 +12,14 @@ into its final JSON line, writes nothing more, releases the bag (so ``bag recove
 it at once) and stays alive until the run ends, counting what it drops (``"recorder_dropped"``,
 per topic: handed to the writer but lost with the open chunk, or received after the failure).
 It then exits 1. Staying alive keeps the run's peers unchanged: the plant finishes its run.
+
+Lost peers: once the first ``/plant/state`` is in (the run has begun; start-up may take as long
+as it takes), the recorder ends by itself when no message at all has arrived for
+``peer_timeout`` seconds (default 10; finite and > 0): with exit code 0 if the plant's final
+status (its ``/diagnostics`` with ``final`` = 1, sent at the end of its run) is in the bag, since
+the run is over and recorded, else with exit code 1 and ``"error": "no message for 10 s
+(peer_timeout) after t = ...: the plant is gone before the end of its run"``. Either way the bag
+is finalised. ``spline-stack launch`` stops the recorder long before that.
 """
 from __future__ import annotations
 
@@ -24,7 +32,8 @@ from spline_msgs_py import runtime, topics
 from spline_msgs_py.bag import BagWriter
 from spline_msgs_py.bag.writer import BagWriteError
 from spline_msgs_py.convert import decode
-from spline_msgs_py.msg import schema_text
+from spline_msgs_py.diagnostics import decode_statuses
+from spline_msgs_py.msg import deserialize, schema_text
 from spline_msgs_py.validate import timeout_parameter
 from spline_msgs_py.node import ReadyReporter, declare_run_parameters, layouts_for
 
@@ -84,6 +93,13 @@ class RecorderNode(runtime.Node):
             self.dropped[spec.name] = 0
             if spec is not topics.PLANT_STATE or not wait_for:
                 self._subscribe(spec)
+        self.peer_timeout = timeout_parameter(self.declare_parameter(
+            "peer_timeout", 10.0, "once the first state is in: end after this many seconds without any message "
+            "(exit 0 if the plant's final status was recorded, else 1) [s]", read_only=True))
+        self._last_rx = 0.0  # monotonic time of the latest message since the first state (0: no state yet)
+        self.plant_final = False  # the plant's final status (end of its run) is in the bag
+        self.exit_code = 0
+        self.create_timer(min(0.25, self.peer_timeout / 4), self._check_peers)
         self.ready = ReadyReporter(self, lambda: True)
         if wait_for:
             self.gate = ReadyReporter(self, lambda: all(self._writer_count(t) >= 1 for t in wait_for),
@@ -107,8 +123,15 @@ class RecorderNode(runtime.Node):
         counts = self.counts
         cpu0 = self._cpu0
 
+        is_diagnostics = topic == topics.DIAGNOSTICS_TOPIC.name
+        is_state = topic == topics.PLANT_STATE.name
+
         def on_raw(data: bytes) -> None:
             now = time.time_ns()
+            if is_state or self._last_rx:  # the peer clock runs from the first state on (the run)
+                self._last_rx = time.monotonic()
+            if is_diagnostics and not self.plant_final:
+                self.plant_final = _is_plant_final(data)
             if not cpu0:
                 cpu0.append(time.process_time())
             if self.error is not None:  # the bag failed: drop, count, go on
@@ -123,6 +146,29 @@ class RecorderNode(runtime.Node):
             counts[topic] += 1
 
         return on_raw
+
+    def _check_peers(self) -> None:
+        """End once nothing has arrived for ``peer_timeout`` s after recording began."""
+        if not self._last_rx or time.monotonic() - self._last_rx < self.peer_timeout:
+            return
+        n_state, last = self.writer.saved(topics.PLANT_STATE.name) if self.error is None else (0, None)
+        where = ""
+        if last is not None:
+            try:
+                where = f" after t = {decode(last, self._state_layout)[0]:.3f} s"
+            except Exception:  # noqa: BLE001 - the state was recorded as received, whatever it was
+                where = f" after {n_state} states"
+        if self.plant_final:
+            self.get_logger().info(f"no message for {self.peer_timeout:g} s{where} and the plant's run is over: "
+                                   "finalising the bag")
+        else:
+            message = (f"no message for {self.peer_timeout:g} s (peer_timeout){where}: the plant is gone before the "
+                       "end of its run")
+            self.error = self.error or message
+            self.exit_code = 1
+            print(f"recorder: error: {message}", file=sys.stderr, flush=True)
+        self._last_rx = 0.0
+        runtime.request_shutdown()
 
     def _write_failed(self, exc: BagWriteError) -> None:
         """Once: say why (stderr and the final report), release the bag, count the loss."""
@@ -171,6 +217,15 @@ class RecorderNode(runtime.Node):
             report.update(error=self.error, recorder_dropped=self.dropped)
         print(json.dumps(report), flush=True)
         super().destroy_node()
+
+
+def _is_plant_final(data: bytes) -> bool:
+    """Does this ``/diagnostics`` message (CDR) carry the plant's final status?"""
+    try:
+        msg = deserialize(bytes(data), topics.DIAGNOSTICS_TOPIC.msg_type_name)
+        return any(st.name == "plant" and st.values.get("final") == 1 for st in decode_statuses(msg))
+    except Exception:  # noqa: BLE001 - a foreign or damaged status is recorded, not understood
+        return False
 
 
 def main(args: list[str] | None = None) -> int:
