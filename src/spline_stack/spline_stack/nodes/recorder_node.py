@@ -147,17 +147,22 @@ class RecorderNode(runtime.Node):
 
         return on_raw
 
+    def _last_saved_state(self, at: str, none: str) -> str:
+        """``at`` formatted with the sample time of the last state in the bag (``none`` if there is
+        none; ``after N states`` if it does not decode)."""
+        n_state, last = self.writer.saved(topics.PLANT_STATE.name)
+        if last is None:
+            return none
+        try:
+            return at.format(decode(last, self._state_layout)[0])
+        except Exception:  # noqa: BLE001 - the state was recorded as received, whatever it was
+            return f"after {n_state} states"
+
     def _check_peers(self) -> None:
         """End once nothing has arrived for ``peer_timeout`` s after recording began."""
         if not self._last_rx or time.monotonic() - self._last_rx < self.peer_timeout:
             return
-        n_state, last = self.writer.saved(topics.PLANT_STATE.name) if self.error is None else (0, None)
-        where = ""
-        if last is not None:
-            try:
-                where = f" after t = {decode(last, self._state_layout)[0]:.3f} s"
-            except Exception:  # noqa: BLE001 - the state was recorded as received, whatever it was
-                where = f" after {n_state} states"
+        where = f" {self._last_saved_state('after t = {:.3f} s', '')}".rstrip()
         if self.plant_final:
             self.get_logger().info(f"no message for {self.peer_timeout:g} s{where} and the plant's run is over: "
                                    "finalising the bag")
@@ -172,13 +177,7 @@ class RecorderNode(runtime.Node):
 
     def _write_failed(self, exc: BagWriteError) -> None:
         """Once: say why (stderr and the final report), release the bag, count the loss."""
-        n_state, last = self.writer.saved(topics.PLANT_STATE.name)
-        where = "before the first state was recorded"
-        if last is not None:
-            try:
-                where = f"at t = {decode(last, self._state_layout)[0]:.1f} s"
-            except Exception:  # noqa: BLE001 - the state was recorded as received, whatever it was
-                where = f"after {n_state} states"
+        where = self._last_saved_state("at t = {:.1f} s", "before the first state was recorded")
         what = "disk full" if exc.disk_full else f"I/O error ({exc.strerror or exc})"
         self.error = f"{what} {where}"
         # messages handed to the writer after its last complete chunk are lost with the failure
