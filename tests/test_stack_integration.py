@@ -155,8 +155,12 @@ def test_realtime_topic_rate_and_commands_on_time(tmp_path):
     bag = tmp_path / "rt"
     res = launch(SCN, mode="realtime", duration=2.0, rate_hz=200.0, bag=bag)
     plant = res["plant"]
-    assert plant["steps"] == 2000 and plant["states_published"] == 2001
-    t_log = np.array([m.log_time_ns for m in read_messages(bag, ["/plant/state"])]) / 1e9
+    # (+ the repeats of x_0 while the plant waited for u_0: state retransmits, 0 on a quiet host)
+    assert plant["steps"] == 2000 and plant["states_published"] == 2001 + plant["state_retransmits"]
+    rx = [(m.log_time_ns, deserialize(m.data, m.type_name).data[0]) for m in read_messages(bag, ["/plant/state"])]
+    first = max(i for i, (_, t) in enumerate(rx) if t == 0.0)  # the fixed rate starts after x_0's last copy
+    t_log = np.array([lt for lt, _ in rx[first:]]) / 1e9
+    assert len(t_log) == 2001
     period = np.diff(t_log)
     # 200 Hz: the median period is 5 ms (loose bound: a loaded 2-core CI machine), and the run
     # takes its nominal 2000 periods' worth of wall time
@@ -388,8 +392,9 @@ def test_kill_9_of_recorder_loses_at_most_the_last_second_and_recovery_repairs_i
     assert all(round(t, 9) in kept for t in must)
     from rosbags.rosbag2 import Reader
 
-    with Reader(bag) as rd:
-        assert sum(1 for c, *_ in rd.messages() if c.topic == "/plant/state") == len(A)
+    with Reader(bag) as rd:  # an independent reader sees the same states (x_0's repeats included)
+        assert sum(1 for c, *_ in rd.messages() if c.topic == "/plant/state") == sum(
+            1 for _ in read_messages(bag, ["/plant/state"])) >= len(A)
 
 
 def test_replay_reproduces_the_recording(tmp_path):
