@@ -481,17 +481,24 @@ def test_an_exit_code_set_while_the_node_is_destroyed_is_the_process_exit_code(b
         assert r.returncode == want, r.stderr[-2000:]
 
 
-def test_network_mode_gives_both_backends_lossy_link_timing_unless_the_user_chose(monkeypatch):
+def test_rclpy_gets_fast_recovery_timing_and_network_mode_gives_cyclone_its_own_unless_the_user_chose(monkeypatch):
     import os
     import xml.etree.ElementTree as ET
 
     for var in ("CYCLONEDDS_URI", "ROS_AUTOMATIC_DISCOVERY_RANGE", *dds_config.FASTDDS_PROFILE_ENVS):
         monkeypatch.delenv(var, raising=False)
     monkeypatch.setenv("SPLINE_STACK_DDS", "network")
-    assert "lossy-link" in dds_config.ensure_ros_discovery_range()
+    assert "fast-recovery" in dds_config.ensure_ros_discovery_range()
     assert "ROS_AUTOMATIC_DISCOVERY_RANGE" not in os.environ  # ROS 2's SUBNET default
     profile = dds_config.FASTDDS_LOSSY_LINK_PROFILE
     assert all(os.environ[v] == str(profile) for v in dds_config.FASTDDS_PROFILE_ENVS)
+    for var in dds_config.FASTDDS_PROFILE_ENVS:  # loopback mode: the same profile
+        monkeypatch.delenv(var)
+    monkeypatch.setenv("SPLINE_STACK_DDS", "loopback")
+    assert "fast-recovery" in dds_config.ensure_ros_discovery_range()
+    assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    assert all(os.environ[v] == str(profile) for v in dds_config.FASTDDS_PROFILE_ENVS)
+    monkeypatch.delenv("ROS_AUTOMATIC_DISCOVERY_RANGE")
     # the shipped profile: default writer and reader profiles, 2 ms heartbeats, no response delays
     ns = {"p": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
     root = ET.parse(profile).getroot()

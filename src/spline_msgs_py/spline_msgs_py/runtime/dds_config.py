@@ -83,8 +83,8 @@ def ensure_dds_config() -> str:
 def ensure_ros_discovery_range() -> str:
     """rclpy backend: the same choice for rmw's discovery. Unless ``ROS_AUTOMATIC_DISCOVERY_RANGE``
     is already set, loopback mode (the default) sets it to ``LOCALHOST`` before ``rclpy.init``;
-    ``SPLINE_STACK_DDS=network`` leaves ROS 2's default (``SUBNET``) and, unless a Fast DDS
-    profiles file is named already, points Fast DDS at :data:`FASTDDS_LOSSY_LINK_PROFILE`.
+    ``SPLINE_STACK_DDS=network`` leaves ROS 2's default (``SUBNET``). In both modes, unless a Fast
+    DDS profiles file is named already, Fast DDS is pointed at :data:`FASTDDS_LOSSY_LINK_PROFILE`.
     Fast DDS with ``LOCALHOST`` still meets the adapter's loopback configuration, so mixed stacks discover each other.
 
     Raises
@@ -96,16 +96,20 @@ def ensure_ros_discovery_range() -> str:
     if mode not in ("loopback", "network"):
         raise ValueError(f"{DDS_MODE_ENV}={mode!r}: expected 'loopback' or 'network'")
     timing = ""
-    if mode == "network" and not any(os.environ.get(v) for v in FASTDDS_PROFILE_ENVS):
+    if not any(os.environ.get(v) for v in FASTDDS_PROFILE_ENVS):
+        # both modes: on loopback too a reader that stalls (a busy recorder in a lockstep run at
+        # thousands of samples a second) loses datagrams to its full socket buffer, and with
+        # Fast DDS's 3 s heartbeat the writer's 1000-sample history has moved on before the
+        # reader learns of the gap: those samples never reach the bag
         for v in FASTDDS_PROFILE_ENVS:
             os.environ[v] = str(FASTDDS_LOSSY_LINK_PROFILE)
-        timing = ", lossy-link timing"
+        timing = ", fast-recovery timing"
     if os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE"):
         given = os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]
         return f"ROS_AUTOMATIC_DISCOVERY_RANGE={given} from the environment{timing}"
     if mode == "loopback":
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-        return "loopback only (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)"
+        return f"loopback only (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST){timing}"
     return f"ROS 2 default discovery range (SUBNET){timing}"
 
 
