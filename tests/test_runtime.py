@@ -481,7 +481,7 @@ def test_an_exit_code_set_while_the_node_is_destroyed_is_the_process_exit_code(b
         assert r.returncode == want, r.stderr[-2000:]
 
 
-def test_rclpy_gets_fast_recovery_timing_and_network_mode_gives_cyclone_its_own_unless_the_user_chose(monkeypatch):
+def test_rclpy_gets_the_fast_recovery_profile_in_both_modes_unless_the_user_names_one(monkeypatch):
     import os
     import xml.etree.ElementTree as ET
 

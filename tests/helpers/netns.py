@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+
 __all__ = ["TwoHosts", "unavailable", "cyclone_uri"]
 
 TABLE = "spline_fault"
@@ -132,7 +133,7 @@ class TwoHosts:
         self.sh("b", "nft", "flush", "table", "inet", TABLE)
 
     def dropped(self) -> int:
-        """Packets the fault rules dropped so far (nft counters are not kept: from the ruleset)."""
+        """Packets the fault rules have dropped since they were last set (their ``counter``s)."""
         out = self.sh("b", "nft", "list", "table", "inet", TABLE).stdout
         return sum(int(w) for line in out.splitlines() if "packets" in line
                    for w in [line.split("packets", 1)[1].split()[0]])

@@ -45,7 +45,7 @@ LOOPBACK_CONFIG = (
 #: only resent after the reader's NACK; with Cyclone's defaults (heartbeats every 100 ms, NACKs
 #: 100 ms after a heartbeat that shows a gap) a lost state or command comes back 10-20 control
 #: periods late at 100 Hz. Here a writer with unacknowledged data heartbeats every 1-2 ms and
-#: the reader NACKs at once, so a loss costs about one round trip plus 2 ms (docs/faults.md).
+#: the reader NACKs at once, so a loss costs about one round trip plus 2 ms (docs/node_stack.md, "Faults across hosts").
 LOSSY_LINK_CONFIG = (
     '<CycloneDDS xmlns="https://cdds.io/config"><Domain id="any"><Internal>'
     '<HeartbeatInterval min="1ms" minsched="1ms" max="100ms">2ms</HeartbeatInterval>'
@@ -85,7 +85,8 @@ def ensure_ros_discovery_range() -> str:
     is already set, loopback mode (the default) sets it to ``LOCALHOST`` before ``rclpy.init``;
     ``SPLINE_STACK_DDS=network`` leaves ROS 2's default (``SUBNET``). In both modes, unless a Fast
     DDS profiles file is named already, Fast DDS is pointed at :data:`FASTDDS_LOSSY_LINK_PROFILE`.
-    Fast DDS with ``LOCALHOST`` still meets the adapter's loopback configuration, so mixed stacks discover each other.
+    Fast DDS with ``LOCALHOST`` still meets the adapter's loopback configuration, so mixed stacks
+    discover each other.
 
     Raises
     ------

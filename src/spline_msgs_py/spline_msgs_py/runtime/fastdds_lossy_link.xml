@@ -2,8 +2,8 @@
 <!-- Fast DDS (rclpy backend) reliable-protocol timing for a control loop over a lossy link:
      the same purpose as LOSSY_LINK_CONFIG in dds_config.py for Cyclone. The rclpy runtime points
      FASTRTPS_DEFAULT_PROFILES_FILE here unless it is set (loopback and network modes alike: on
-     loopback a stalled reader's full socket buffer loses datagrams too). Fast DDS's defaults (a periodic
-     heartbeat every 3 s, 5 ms response delays) let one lost datagram stall a reliable reader until
+     loopback a stalled reader's full socket buffer loses datagrams too). Fast DDS's defaults (a
+     periodic heartbeat every 3 s, 5 ms response delays) let one lost datagram stall a reliable reader until
      the next heartbeat: seconds at 100 Hz. Here writers heartbeat every 2 ms and nobody delays
      an answer. -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">

@@ -32,6 +32,7 @@ from spline_msgs_py.node import (
 #: realtime start-up: x_0 is published again every X0_REPEAT s [wall] until u_0 arrives
 X0_REPEAT = 0.25
 
+
 class PlantNode(runtime.Node):
     def __init__(self) -> None:
         super().__init__("plant")

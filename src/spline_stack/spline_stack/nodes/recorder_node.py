@@ -162,7 +162,7 @@ class RecorderNode(runtime.Node):
         """End once nothing has arrived for ``peer_timeout`` s after recording began."""
         if not self._last_rx or time.monotonic() - self._last_rx < self.peer_timeout:
             return
-        where = f" {self._last_saved_state('after t = {:.3f} s', '')}".rstrip()
+        where = self._last_saved_state(" after t = {:.3f} s", "")
         if self.plant_final:
             self.get_logger().info(f"no message for {self.peer_timeout:g} s{where} and the plant's run is over: "
                                    "finalising the bag")
